@@ -1,0 +1,1 @@
+"""The `gcs-planner` command line."""

@@ -1,0 +1,1 @@
+"""MAVLink missions: item model, geodesy, file formats, the link and the mock autopilot."""
