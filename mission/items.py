@@ -1,0 +1,173 @@
+"""The mission item model: one `MissionItem` mirrors a MAVLink `MISSION_ITEM_INT` message.
+
+Positions are held exactly as the wire carries them: `x`/`y` are int32 degrees * 1e7 and `z` is
+metres in the item's altitude frame. Encoding from degrees always rounds (`round()`, never `int()`),
+which keeps a point within 5.6 mm of where it was asked for.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from enum import IntEnum
+
+DEG_E7 = 10_000_000
+INT32_MIN = -(2**31)
+INT32_MAX = 2**31 - 1
+
+
+class Frame(IntEnum):
+    """The `MAV_FRAME` values that missions use."""
+
+    GLOBAL = 0  # AMSL altitude, float lat/lon
+    MISSION = 2  # not a position: DO_ and condition commands
+    GLOBAL_RELATIVE_ALT = 3
+    GLOBAL_INT = 5
+    GLOBAL_RELATIVE_ALT_INT = 6
+    GLOBAL_TERRAIN_ALT = 10
+    GLOBAL_TERRAIN_ALT_INT = 11
+
+
+class Command(IntEnum):
+    """The `MAV_CMD` values this product emits (files may hold any other command number)."""
+
+    NAV_WAYPOINT = 16
+    NAV_RETURN_TO_LAUNCH = 20
+    NAV_LAND = 21
+    NAV_TAKEOFF = 22
+    DO_CHANGE_SPEED = 178
+
+
+class MissionType(IntEnum):
+    """`MAV_MISSION_TYPE`: which of the vehicle's lists an item belongs to."""
+
+    MISSION = 0
+    FENCE = 1
+    RALLY = 2
+    ALL = 255
+
+
+def deg_to_e7(degrees: float) -> int:
+    """Encode degrees as int32 degE7, rounding to the nearest step (1e-7 deg, about 1.1 cm)."""
+    value = round(degrees * DEG_E7)
+    if not INT32_MIN <= value <= INT32_MAX:
+        raise ValueError(f"{degrees} deg does not fit in int32 degE7")
+    return value
+
+
+def e7_to_deg(value: int) -> float:
+    return value / DEG_E7
+
+
+@dataclass(frozen=True, slots=True)
+class MissionItem:
+    """One mission item, field for field as in `MISSION_ITEM_INT` (without the target ids)."""
+
+    seq: int
+    frame: int
+    command: int
+    current: int = 0
+    autocontinue: int = 1
+    param1: float = 0.0
+    param2: float = 0.0
+    param3: float = 0.0
+    param4: float = 0.0
+    x: int = 0  # latitude, degE7 (or param5 * 1e7 for commands without a position)
+    y: int = 0  # longitude, degE7 (or param6 * 1e7)
+    z: float = 0.0  # altitude in metres in `frame` (or param7)
+    mission_type: int = MissionType.MISSION
+
+    @property
+    def lat_deg(self) -> float:
+        return e7_to_deg(self.x)
+
+    @property
+    def lon_deg(self) -> float:
+        return e7_to_deg(self.y)
+
+    @property
+    def alt_m(self) -> float:
+        return self.z
+
+    def with_seq(self, seq: int) -> MissionItem:
+        return replace(self, seq=seq)
+
+    # Named constructors for the items this product emits. `seq` is set when a mission is numbered.
+
+    @classmethod
+    def home(cls, lat_deg: float, lon_deg: float, alt_amsl_m: float) -> MissionItem:
+        """The home row at seq 0 (ArduPilot overwrites it with its own home on read-back)."""
+        return cls(
+            seq=0,
+            frame=Frame.GLOBAL_INT,
+            command=Command.NAV_WAYPOINT,
+            x=deg_to_e7(lat_deg),
+            y=deg_to_e7(lon_deg),
+            z=alt_amsl_m,
+        )
+
+    @classmethod
+    def takeoff(
+        cls, lat_deg: float, lon_deg: float, alt_m: float, frame: int, pitch_deg: float = 0.0
+    ) -> MissionItem:
+        return cls(
+            seq=0,
+            frame=frame,
+            command=Command.NAV_TAKEOFF,
+            param1=pitch_deg,
+            x=deg_to_e7(lat_deg),
+            y=deg_to_e7(lon_deg),
+            z=alt_m,
+        )
+
+    @classmethod
+    def waypoint(
+        cls,
+        lat_deg: float,
+        lon_deg: float,
+        alt_m: float,
+        frame: int,
+        acceptance_radius_m: float = 0.0,
+        hold_s: float = 0.0,
+    ) -> MissionItem:
+        return cls(
+            seq=0,
+            frame=frame,
+            command=Command.NAV_WAYPOINT,
+            param1=hold_s,
+            param2=acceptance_radius_m,
+            x=deg_to_e7(lat_deg),
+            y=deg_to_e7(lon_deg),
+            z=alt_m,
+        )
+
+    @classmethod
+    def change_speed(cls, speed_m_s: float, ground_speed: bool = True) -> MissionItem:
+        # ArduPilot accepts frame 2 here; PX4 refuses DO_CHANGE_SPEED in frames 0 and 3.
+        return cls(
+            seq=0,
+            frame=Frame.MISSION,
+            command=Command.DO_CHANGE_SPEED,
+            param1=1.0 if ground_speed else 0.0,
+            param2=speed_m_s,
+            param3=-1.0,
+        )
+
+    @classmethod
+    def return_to_launch(cls) -> MissionItem:
+        return cls(seq=0, frame=Frame.MISSION, command=Command.NAV_RETURN_TO_LAUNCH)
+
+    @classmethod
+    def land(cls, lat_deg: float, lon_deg: float, frame: int) -> MissionItem:
+        return cls(
+            seq=0,
+            frame=frame,
+            command=Command.NAV_LAND,
+            x=deg_to_e7(lat_deg),
+            y=deg_to_e7(lon_deg),
+            z=0.0,
+        )
+
+
+def renumber(items: list[MissionItem] | tuple[MissionItem, ...]) -> list[MissionItem]:
+    """Give items consecutive seq numbers from 0, in order."""
+    return [item.with_seq(seq) for seq, item in enumerate(items)]
