@@ -2,11 +2,15 @@
 
 Positions are held exactly as the wire carries them: `x`/`y` are int32 degrees * 1e7 and `z` is
 metres in the item's altitude frame. Encoding from degrees always rounds (`round()`, never `int()`),
-which keeps a point within 5.6 mm of where it was asked for.
+which keeps a point within 5.6 mm of where it was asked for. `param1`-`param4` and `z` are float32
+on the wire, so an item holds them as float32 values (rounded to nearest on construction): an item
+uploaded and read back compares equal, and files write the shortest text of that float32.
 """
 
 from __future__ import annotations
 
+import math
+import struct
 from dataclasses import dataclass, replace
 from enum import IntEnum
 
@@ -58,6 +62,21 @@ def e7_to_deg(value: int) -> float:
     return value / DEG_E7
 
 
+def to_float32(value: float, name: str = "value") -> float:
+    """The float32 nearest to `value` (NaN stays NaN); ValueError if it overflows float32."""
+    number = float(value)
+    if math.isnan(number):
+        return math.nan
+    try:
+        single: float = struct.unpack("<f", struct.pack("<f", number))[0]
+    except OverflowError:
+        raise ValueError(f"{name} {value} does not fit a float32") from None
+    return single
+
+
+_FLOAT32_FIELDS = ("param1", "param2", "param3", "param4", "z")
+
+
 @dataclass(frozen=True, slots=True)
 class MissionItem:
     """One mission item, field for field as in `MISSION_ITEM_INT` (without the target ids)."""
@@ -75,6 +94,13 @@ class MissionItem:
     y: int = 0  # longitude, degE7 (or param6 * 1e7)
     z: float = 0.0  # altitude in metres in `frame` (or param7)
     mission_type: int = MissionType.MISSION
+
+    def __post_init__(self) -> None:
+        for name in _FLOAT32_FIELDS:
+            value = getattr(self, name)
+            single = to_float32(value, name)
+            if single != value:  # also rewrites NaN payloads to the one NaN
+                object.__setattr__(self, name, single)
 
     @property
     def lat_deg(self) -> float:
@@ -95,10 +121,14 @@ class MissionItem:
 
     @classmethod
     def home(cls, lat_deg: float, lon_deg: float, alt_amsl_m: float) -> MissionItem:
-        """The home row at seq 0 (ArduPilot overwrites it with its own home on read-back)."""
+        """The home row at seq 0 (ArduPilot overwrites it with its own home on read-back).
+
+        Frame 0 (GLOBAL, AMSL), as QGroundControl and Mission Planner write home rows; in a
+        `MISSION_ITEM_INT` it is the same absolute frame as 5.
+        """
         return cls(
             seq=0,
-            frame=Frame.GLOBAL_INT,
+            frame=Frame.GLOBAL,
             command=Command.NAV_WAYPOINT,
             x=deg_to_e7(lat_deg),
             y=deg_to_e7(lon_deg),
@@ -153,18 +183,22 @@ class MissionItem:
         )
 
     @classmethod
-    def return_to_launch(cls) -> MissionItem:
-        return cls(seq=0, frame=Frame.MISSION, command=Command.NAV_RETURN_TO_LAUNCH)
+    def return_to_launch(cls, frame: int = Frame.MISSION) -> MissionItem:
+        """RTL. PX4 refuses NAV commands in frame 2: pass the mission's altitude frame for it."""
+        return cls(seq=0, frame=frame, command=Command.NAV_RETURN_TO_LAUNCH)
 
     @classmethod
-    def land(cls, lat_deg: float, lon_deg: float, frame: int) -> MissionItem:
+    def land(
+        cls, lat_deg: float, lon_deg: float, frame: int, ground_alt_m: float = 0.0
+    ) -> MissionItem:
+        """Land at lat/lon; `ground_alt_m` is the ground there in `frame` (0 above terrain)."""
         return cls(
             seq=0,
             frame=frame,
             command=Command.NAV_LAND,
             x=deg_to_e7(lat_deg),
             y=deg_to_e7(lon_deg),
-            z=0.0,
+            z=ground_alt_m,
         )
 
 

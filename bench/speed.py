@@ -1,0 +1,258 @@
+"""Speed of the planner at the paper's budget, against pyswarms, and how it scales.
+
+    .venv/bin/python bench/speed.py [--runs 5] [--scaling-runs 1] [--quick]
+
+Scenario: bench/scenarios/christmas.json (the real 5 m Christmas Island DEM from
+../shared/testdata, 879 x 1045 cells, 6 threats). Prints markdown tables:
+1. `plan()` wall time (median of --runs) for the product's ipso and the paper-faithful ipso at
+   N = 500, T = 200, 20 nodes, with the share of the time spent outside cost evaluation (the cost
+   is timed by wrapping `PathCost.breakdown`; seeding, smoothing and verification are outside).
+2. The same cost function (`PathCost`, 20 nodes) minimised by pyswarms' GlobalBestPSO and by our
+   swarm engine's plain `pso` at the same budget, and the time ratios.
+3. Growth of the product ipso's time with N, T, nodes, threats and DEM size (the DEM resampled to
+   several cell sizes over the same area; the time must not grow with the number of cells).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+from unittest import mock
+
+import numpy as np
+from scipy.ndimage import zoom
+
+from gcs_planner.benchmarks.scenarios import load_bench_scenario
+from gcs_planner.planning import planner as planner_module
+from gcs_planner.planning.cost import PathCost
+from gcs_planner.planning.planner import PlanOptions, plan
+from gcs_planner.planning.problem import PlanningProblem
+from gcs_planner.planning.scenario import Scenario, Threat
+from gcs_planner.planning.swarm import ALGORITHMS, SwarmSettings, run_swarm
+from gcs_planner.planning.terrain import Terrain
+
+SCENARIO = Path(__file__).resolve().parent / "scenarios" / "christmas.json"
+EXTRA_THREATS_M = (
+    (500.0, 3500.0, 200.0),
+    (4800.0, 500.0, 200.0),
+    (4800.0, 3800.0, 200.0),
+    (600.0, 1800.0, 200.0),
+    (2200.0, 4100.0, 200.0),
+    (4500.0, 3000.0, 200.0),
+)
+
+
+@contextmanager
+def timed_cost(sink: list[float]) -> Iterator[None]:
+    """Inside: every PathCost.breakdown call made by plan() adds its wall time to sink."""
+
+    class TimedCost(PathCost):
+        def breakdown(self, positions: Any) -> Any:
+            started = time.perf_counter()
+            try:
+                return super().breakdown(positions)
+            finally:
+                sink.append(time.perf_counter() - started)
+
+    with mock.patch.object(planner_module, "PathCost", TimedCost):
+        yield
+
+
+def time_plan(problem: PlanningProblem, options: PlanOptions, runs: int) -> dict[str, float]:
+    walls, shares, costs = [], [], []
+    for run in range(runs):
+        sink: list[float] = []
+        with timed_cost(sink):
+            result = plan(problem, PlanOptions(**{**options.__dict__, "seed": options.seed + run}))
+        walls.append(result.runtime_s)
+        shares.append(1.0 - sum(sink) / result.runtime_s)
+        costs.append(result.cost.total if result.cost else float("nan"))
+    return {
+        "median_s": statistics.median(walls),
+        "min_s": min(walls),
+        "max_s": max(walls),
+        "outside_share": statistics.median(shares),
+        "median_cost": statistics.median(costs),
+    }
+
+
+def time_call(fn: Callable[[], float], runs: int) -> tuple[float, float]:
+    """(median wall time, median returned value) of fn() over runs."""
+    walls, values = [], []
+    for _ in range(runs):
+        started = time.perf_counter()
+        values.append(fn())
+        walls.append(time.perf_counter() - started)
+    return statistics.median(walls), statistics.median(values)
+
+
+def pyswarms_run(problem: PlanningProblem, budget: tuple[int, int, int], seed: int) -> float:
+    from pyswarms.single import GlobalBestPSO
+
+    particles, iterations, nodes = budget
+    cost = PathCost(problem, nodes)
+    np.random.seed(seed)  # pyswarms draws from numpy's global generator
+    optimizer = GlobalBestPSO(
+        n_particles=particles,
+        dimensions=cost.n_dims,
+        options={"c1": 1.5, "c2": 1.2, "w": 0.9},
+        bounds=(cost.lower, cost.upper),
+    )
+    best_cost, _ = optimizer.optimize(cost, iters=iterations, verbose=False)
+    return float(best_cost)
+
+
+def engine_run(problem: PlanningProblem, budget: tuple[int, int, int], seed: int) -> float:
+    particles, iterations, nodes = budget
+    cost = PathCost(problem, nodes)
+    settings = SwarmSettings(particles=particles, iterations=iterations)
+    outcome = run_swarm(
+        cost,
+        cost.lower,
+        cost.upper,
+        ALGORITHMS["pso"](settings),
+        settings,
+        np.random.default_rng(seed),
+    )
+    return outcome.best_cost
+
+
+def with_threats(scenario: Scenario, terrain: Terrain, count: int) -> PlanningProblem:
+    base = list(scenario.threats)
+    extra = [Threat(x_m=x, y_m=y, radius_m=r) for x, y, r in EXTRA_THREATS_M]
+    threats = (base + extra)[:count]
+    return PlanningProblem.from_scenario(scenario.model_copy(update={"threats": threats}), terrain)
+
+
+def resampled(scenario: Scenario, terrain: Terrain, factor: float) -> PlanningProblem:
+    grid = zoom(terrain.elevation_m, factor, order=1)
+    rows, cols = grid.shape
+    cell_x = terrain.width_m / (cols - 1)
+    cell_y = terrain.height_m / (rows - 1)
+    return PlanningProblem.from_scenario(scenario, Terrain(grid, cell_x, cell_y))
+
+
+def table(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=5)
+    parser.add_argument("--scaling-runs", type=int, default=1)
+    parser.add_argument("--quick", action="store_true", help="tiny budgets (development)")
+    args = parser.parse_args()
+    bench = load_bench_scenario(SCENARIO)
+    problem, scenario, terrain = bench.problem, bench.scenario, bench.terrain
+    particles, iterations, nodes = (60, 20, 20) if args.quick else (500, 200, 20)
+    budget = (particles, iterations, nodes)
+    print(
+        f"### Speed on `{scenario.name}`: {terrain.rows} x {terrain.cols} cells, "
+        f"{problem.n_threats} threats, N = {particles}, T = {iterations}, {nodes} nodes\n"
+    )
+
+    rows = []
+    product = PlanOptions(particles=particles, iterations=iterations, nodes=nodes)
+    paper = PlanOptions(
+        particles=particles, iterations=iterations, nodes=nodes, paper_faithful=True
+    )
+    figures = {}
+    for name, options in (("ipso (product default)", product), ("ipso (paper-faithful)", paper)):
+        f = time_plan(problem, options, args.runs)
+        figures[name] = f
+        rows.append(
+            [
+                name,
+                f"{f['median_s']:.3f}",
+                f"{f['min_s']:.3f} .. {f['max_s']:.3f}",
+                f"{f['outside_share']:.1%}",
+                f"{f['median_cost']:.1f}",
+            ]
+        )
+    print(
+        table(
+            [
+                "plan()",
+                f"median wall s ({args.runs} runs)",
+                "range s",
+                "time outside cost",
+                "median final cost",
+            ],
+            rows,
+        )
+    )
+    print()
+
+    ours_s = figures["ipso (product default)"]["median_s"]
+    runs = max(1, min(args.runs, 3))
+    py_s, py_cost = time_call(lambda: pyswarms_run(problem, budget, 0), runs)
+    eng_s, eng_cost = time_call(lambda: engine_run(problem, budget, 0), runs)
+    print(
+        table(
+            [
+                "optimiser on the same PathCost",
+                f"median wall s ({runs} runs)",
+                "best cost",
+                "time / product ipso plan()",
+            ],
+            [
+                [
+                    "pyswarms GlobalBestPSO (w 0.9, c1 1.5, c2 1.2)",
+                    f"{py_s:.3f}",
+                    f"{py_cost:.1f}",
+                    f"{py_s / ours_s:.2f}x",
+                ],
+                [
+                    "gcs-planner swarm engine, pso",
+                    f"{eng_s:.3f}",
+                    f"{eng_cost:.1f}",
+                    f"{eng_s / ours_s:.2f}x",
+                ],
+                [
+                    "gcs-planner plan(), ipso (product default)",
+                    f"{ours_s:.3f}",
+                    f"{figures['ipso (product default)']['median_cost']:.1f}",
+                    "1.00x",
+                ],
+            ],
+        )
+    )
+    print(f"\npyswarms / our pso engine: {py_s / eng_s:.2f}x\n")
+
+    scale = 0.25 if args.quick else 1.0
+    growth: list[list[str]] = []
+
+    def measure(label: str, value: str, prob: PlanningProblem, **changes: int) -> None:
+        options = PlanOptions(**{**product.__dict__, **changes})
+        f = time_plan(prob, options, args.scaling_runs)
+        growth.append([label, value, f"{f['median_s']:.3f}", f"{f['outside_share']:.1%}"])
+
+    for n in (125, 250, 500, 1000):
+        measure("particles N", str(n), problem, particles=max(4, int(n * scale)))
+    for t in (50, 100, 200, 400):
+        measure("iterations T", str(t), problem, iterations=max(2, int(t * scale)))
+    for d in (5, 10, 20, 40):
+        measure("nodes", str(d), problem, nodes=d)
+    for k in (0, 3, 6, 12):
+        measure("threats", str(k), with_threats(scenario, terrain, k))
+    for factor in (0.25, 0.5, 1.0, 2.0):
+        prob = resampled(scenario, terrain, factor)
+        cells = f"{prob.terrain.rows} x {prob.terrain.cols} ({prob.terrain.cell_x_m:.2f} m)"
+        measure("DEM cells", cells, prob)
+    print(
+        table(
+            ["varied", "value", f"median wall s ({args.scaling_runs} runs)", "time outside cost"],
+            growth,
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,52 @@
+"""FastAPI dependencies: the running service, the token check of write endpoints, lookups."""
+
+from __future__ import annotations
+
+import secrets
+from typing import Annotated
+
+from fastapi import Depends, HTTPException, Request, status
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+
+from gcs_planner.api.service import Service
+from gcs_planner.storage.plans import PlanRecord
+
+_bearer = HTTPBearer(auto_error=False, description="required on write endpoints when configured")
+
+
+def get_service(request: Request) -> Service:
+    service: Service = request.app.state.service
+    return service
+
+
+ServiceDep = Annotated[Service, Depends(get_service)]
+
+
+def require_token(
+    service: ServiceDep,
+    credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
+) -> None:
+    """When an API token is configured, write endpoints need `Authorization: Bearer <token>`."""
+    token = service.settings.api_token
+    if token is None:
+        return
+    given = credentials.credentials if credentials is not None else ""
+    if not secrets.compare_digest(given.encode(), token.get_secret_value().encode()):
+        raise HTTPException(
+            status.HTTP_401_UNAUTHORIZED,
+            "a valid API token is required: Authorization: Bearer <token>",
+            headers={"WWW-Authenticate": "Bearer"},
+        )
+
+
+WriteAccess = Depends(require_token)
+
+
+def existing_plan(plan_id: str, service: ServiceDep) -> PlanRecord:
+    record = service.plans.get(plan_id)
+    if record is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"no plan {plan_id!r}")
+    return record
+
+
+PlanDep = Annotated[PlanRecord, Depends(existing_plan)]

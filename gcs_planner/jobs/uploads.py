@@ -1,0 +1,104 @@
+"""Mission uploads to configured vehicles, in a small thread pool (the work is waiting on a link).
+
+An upload reads the plan's exported `.waypoints` and sends it with the mission protocol client,
+which reads it back; the outcome (ACK code or timeout, read-back comparison) goes to SQLite.
+"""
+
+from __future__ import annotations
+
+import logging
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+
+from gcs_planner.core.config import VehicleConfig
+from gcs_planner.storage.uploads import UploadOutcome, UploadRepository
+from mission.formats.waypoints import read_waypoints
+from mission.link import (
+    ConnectionFailedError,
+    MissionAckError,
+    MissionLinkError,
+    MissionTimeoutError,
+    MissionVerifyError,
+    connect,
+)
+from mission.link.compare import mission_differences
+
+LOG = logging.getLogger(__name__)
+
+
+class UploadRunner:
+    def __init__(self, uploads: UploadRepository, threads: int, timeout_s: float) -> None:
+        self.uploads = uploads
+        self.timeout_s = timeout_s
+        self._executor = ThreadPoolExecutor(max_workers=threads, thread_name_prefix="upload")
+
+    def submit(self, upload_id: str, vehicle: VehicleConfig, waypoints_text: str) -> None:
+        self._executor.submit(self._run, upload_id, vehicle, waypoints_text)
+
+    def stop(self) -> None:
+        self._executor.shutdown(wait=True, cancel_futures=True)
+
+    def _run(self, upload_id: str, vehicle: VehicleConfig, waypoints_text: str) -> None:
+        if not self.uploads.mark_running(upload_id):
+            return
+        try:
+            outcome = upload_mission(vehicle, waypoints_text, self.timeout_s)
+        except Exception as exc:
+            LOG.exception("upload %s failed unexpectedly", upload_id)
+            outcome = UploadOutcome(verified=False, error=f"{type(exc).__name__}: {exc}")
+        self.uploads.finish(upload_id, outcome)
+
+
+def upload_mission(vehicle: VehicleConfig, waypoints_text: str, timeout_s: float) -> UploadOutcome:
+    """Upload and read back; link failures become a failed outcome naming the ACK or timeout."""
+    items = read_waypoints(waypoints_text)
+    sent = len(items)
+    try:
+        with connect(
+            vehicle.url,
+            target_system=vehicle.target_system,
+            target_component=vehicle.target_component,
+            timeout_s=timeout_s,
+            heartbeat_timeout_s=timeout_s,
+        ) as client:
+            result = client.upload(items)
+    except MissionTimeoutError as exc:
+        return UploadOutcome(verified=False, timed_out=True, error=str(exc), items_sent=sent)
+    except MissionAckError as exc:
+        name = exc.result.name if exc.result is not None else None
+        return UploadOutcome(
+            verified=False, ack_code=exc.ack_code, ack_name=name, error=str(exc), items_sent=sent
+        )
+    except MissionVerifyError as exc:
+        readback = _readback(False, sent, None, (), exc.mismatches)
+        return UploadOutcome(verified=False, error=str(exc), items_sent=sent, readback=readback)
+    except ConnectionFailedError as exc:
+        return UploadOutcome(verified=False, timed_out=True, error=str(exc), items_sent=0)
+    except MissionLinkError as exc:
+        return UploadOutcome(verified=False, error=str(exc), items_sent=sent)
+    skipped = tuple(int(seq) for seq in result.skipped_seqs)
+    differences = mission_differences(items, result.read_back, frozenset(skipped))
+    matches = result.verified and not differences
+    readback = _readback(matches, result.items_sent, len(result.read_back), skipped, differences)
+    return UploadOutcome(
+        verified=matches,
+        error=None if matches else "the read-back differs from the uploaded mission",
+        items_sent=result.items_sent,
+        readback=readback,
+    )
+
+
+def _readback(
+    matches: bool,
+    items_sent: int,
+    items_read: int | None,
+    skipped: tuple[int, ...],
+    differences: list[str],
+) -> dict[str, Any]:
+    return {
+        "matches": matches,
+        "items_sent": items_sent,
+        "items_read": items_read,
+        "skipped_seqs": list(skipped),
+        "differences": differences,
+    }

@@ -1,0 +1,99 @@
+"""The planner's result: status, cost terms, nodes, dense path, verification figures."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import StrEnum
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gcs_planner.planning.cost import CostBreakdown
+from gcs_planner.planning.errors import ScenarioError
+
+FloatArray = NDArray[np.float64]
+
+
+class PlanStatus(StrEnum):
+    FEASIBLE = "feasible"
+    INFEASIBLE = "infeasible"
+    INVALID_START = "invalid_start"
+    INVALID_GOAL = "invalid_goal"
+    INVALID_SCENARIO = "invalid_scenario"
+
+
+@dataclass(frozen=True)
+class CostTerms:
+    """The optimised node path's cost: total = sum w_k F_k (+ penalty when violation > 0)."""
+
+    total: float
+    length: float
+    threat: float
+    altitude: float
+    smoothness: float
+    violation: float
+
+    @classmethod
+    def from_breakdown(cls, terms: CostBreakdown, index: int = 0) -> CostTerms:
+        return cls(
+            total=float(terms.total[index]),
+            length=float(terms.length[index]),
+            threat=float(terms.threat[index]),
+            altitude=float(terms.altitude[index]),
+            smoothness=float(terms.smoothness[index]),
+            violation=float(terms.violation[index]),
+        )
+
+
+@dataclass
+class PlanResult:
+    """`nodes_local` (n, 3) and `path_local` (M, 3) hold [x_m, y_m, alt_amsl_m]; `path_local`
+    is the dense smoothed path that was verified. `min_threat_clearance_m` is +inf without
+    threats; the AGL and clearance figures are NaN for invalid scenarios."""
+
+    status: PlanStatus
+    feasible: bool
+    algorithm: str
+    seed: int
+    runtime_s: float
+    cost: CostTerms | None
+    nodes_local: FloatArray
+    path_local: FloatArray
+    min_agl_m: float
+    max_agl_m: float
+    min_threat_clearance_m: float
+    history: list[float]
+    reasons: list[str] = field(default_factory=list)
+    particles: int = 0
+    iterations: int = 0
+    nodes: int = 0
+    seeded: bool = False
+    evaluations: int = 0
+    parameters: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def path_length_m(self) -> float:
+        """3-D length of the dense path."""
+        if self.path_local.shape[0] < 2:
+            return 0.0
+        return float(np.linalg.norm(np.diff(self.path_local, axis=0), axis=1).sum())
+
+    @classmethod
+    def invalid(cls, error: ScenarioError, algorithm: str, seed: int) -> PlanResult:
+        """A result for a scenario refused before planning (status from the error)."""
+        return cls(
+            status=PlanStatus(error.status),
+            feasible=False,
+            algorithm=algorithm,
+            seed=seed,
+            runtime_s=0.0,
+            cost=None,
+            nodes_local=np.zeros((0, 3)),
+            path_local=np.zeros((0, 3)),
+            min_agl_m=float("nan"),
+            max_agl_m=float("nan"),
+            min_threat_clearance_m=float("nan"),
+            history=[],
+            reasons=[str(error)],
+        )

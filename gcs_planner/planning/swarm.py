@@ -1,0 +1,251 @@
+"""One particle-swarm engine; PSO, LDWPSO, CPSO and IPSO are strategy combinations of it.
+
+Variants (Table 1 defaults, every number overridable through `SwarmSettings`):
+- `pso`: uniform init, constant w = 1, c1 = 1.5, c2 = 1.2.
+- `ldwpso`: as pso with w falling linearly 0.9 -> 0.4.
+- `cpso`: as ldwpso with logistic chaos initialisation (eq. 12, mu = 4).
+- `ipso`: chaos init, eq. 13 inertia, exponential learning factors (c1 1.2 -> 1.5, c2
+  1.5 -> 1.2; `learning_form="literal"` for eq. 14-15 as printed) and Cauchy mutation
+  (`mutation_form="literal"` for eq. 19 as printed). `chaos_init`, `adaptive` and `mutation`
+  switch each improvement off for the ablation.
+
+The particle layout and search bounds are those of `gcs_planner.planning.cost` (3 numbers per
+node: x_m, y_m, AGL height). Velocities are clamped to `velocity_fraction` of each coordinate's
+range, positions to the bounds. Every random draw comes from the `np.random.Generator` passed in,
+so a seed reproduces a run bit for bit.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gcs_planner.planning.strategies import (
+    CauchyMutation,
+    ChaosInit,
+    ConstantInertia,
+    ConstantLearning,
+    ExponentialLearning,
+    InertiaSchedule,
+    Initializer,
+    LearningSchedule,
+    LinearInertia,
+    LiteralExponentialLearning,
+    NonlinearInertia,
+    UniformInit,
+)
+
+FloatArray = NDArray[np.float64]
+CostFunction = Callable[[FloatArray], FloatArray]
+Progress = Callable[[int, int, float], None]
+
+
+@dataclass(frozen=True)
+class SwarmSettings:
+    """Budget and every parameter of the four variants (defaults: Table 1 and the notes)."""
+
+    particles: int = 500
+    iterations: int = 200
+    w: float = 1.0  # PSO's constant inertia
+    w_max: float = 0.9
+    w_min: float = 0.4
+    c1: float = 1.5  # PSO/LDWPSO/CPSO constant learning factors
+    c2: float = 1.2
+    c1_min: float = 1.2
+    c1_max: float = 1.5
+    c2_min: float = 1.2
+    c2_max: float = 1.5
+    chaos_mu: float = 4.0
+    velocity_fraction: float = 0.2
+    learning_form: Literal["notes", "literal"] = "notes"
+    mutation_form: Literal["notes", "literal"] = "notes"
+    cauchy_scale: float = 0.05
+    cauchy_beta: float = 3.0
+    cauchy_mutants: int = 20
+    cauchy_rate: float = 0.1
+    cauchy_target: Literal["best", "personal"] = "best"
+    chaos_init: bool = True  # IPSO ablation switches
+    adaptive: bool = True
+    mutation: bool = True
+    precision: Literal["float32", "float64"] = "float32"
+
+
+@dataclass(frozen=True)
+class Strategy:
+    initializer: Initializer
+    inertia: InertiaSchedule
+    learning: LearningSchedule
+    mutation: CauchyMutation | None = None
+
+
+def _pso(s: SwarmSettings) -> Strategy:
+    return Strategy(UniformInit(), ConstantInertia(s.w), ConstantLearning(s.c1, s.c2))
+
+
+def _ldwpso(s: SwarmSettings) -> Strategy:
+    return Strategy(UniformInit(), LinearInertia(s.w_max, s.w_min), ConstantLearning(s.c1, s.c2))
+
+
+def _cpso(s: SwarmSettings) -> Strategy:
+    return Strategy(
+        ChaosInit(s.chaos_mu), LinearInertia(s.w_max, s.w_min), ConstantLearning(s.c1, s.c2)
+    )
+
+
+def _ipso(s: SwarmSettings) -> Strategy:
+    initializer: Initializer = ChaosInit(s.chaos_mu) if s.chaos_init else UniformInit()
+    inertia: InertiaSchedule
+    learning: LearningSchedule
+    if not s.adaptive:
+        inertia, learning = LinearInertia(s.w_max, s.w_min), ConstantLearning(s.c1, s.c2)
+    elif s.learning_form == "literal":
+        inertia = NonlinearInertia(s.w_max, s.w_min)
+        learning = LiteralExponentialLearning(s.c1_min, s.c1_max, s.c2_min, s.c2_max)
+    else:
+        inertia = NonlinearInertia(s.w_max, s.w_min)
+        learning = ExponentialLearning(s.c1_min, s.c1_max, s.c2_min, s.c2_max)
+    mutation = (
+        CauchyMutation(
+            s.mutation_form,
+            s.cauchy_scale,
+            s.cauchy_beta,
+            s.cauchy_mutants,
+            s.cauchy_rate,
+            s.cauchy_target,
+        )
+        if s.mutation
+        else None
+    )
+    return Strategy(initializer, inertia, learning, mutation)
+
+
+ALGORITHMS: dict[str, Callable[[SwarmSettings], Strategy]] = {
+    "pso": _pso,
+    "ldwpso": _ldwpso,
+    "cpso": _cpso,
+    "ipso": _ipso,
+}
+
+
+@dataclass
+class SwarmResult:
+    best_position: FloatArray  # (D,)
+    best_cost: float
+    history: list[float] = field(default_factory=list)  # best cost after each iteration
+    evaluations: int = 0
+
+
+def _inner_bounds(
+    lower: FloatArray, upper: FloatArray, dt: type[np.floating]
+) -> tuple[NDArray[Any], NDArray[Any]]:
+    """The bounds in the working dtype, rounded inwards (never outside the float64 box)."""
+    low = lower.astype(dt)
+    high = upper.astype(dt)
+    low = np.where(low.astype(np.float64) < lower, np.nextafter(low, dt(np.inf)), low)
+    high = np.where(high.astype(np.float64) > upper, np.nextafter(high, dt(-np.inf)), high)
+    return low, high
+
+
+def run_swarm(
+    cost: CostFunction,
+    lower: FloatArray,
+    upper: FloatArray,
+    strategy: Strategy,
+    settings: SwarmSettings,
+    rng: np.random.Generator,
+    *,
+    seed_positions: FloatArray | None = None,
+    progress: Progress | None = None,
+) -> SwarmResult:
+    """Minimise `cost` ((N, D) -> (N,)) over the box [lower, upper] (each (D,)).
+
+    The swarm's state is float32 (`settings.precision`), and so are the positions `cost`
+    receives. `seed_positions` ((m, D), m <= N) replace the first m initial particles.
+    `progress(iteration, iterations, best_cost)` is called after every iteration; whatever it
+    raises propagates (that is how a caller cancels)."""
+    count, total = settings.particles, settings.iterations
+    if count < 1 or total < 1:
+        raise ValueError("particles and iterations must be at least 1")
+    dt = np.float32 if settings.precision == "float32" else np.float64
+    low, high = _inner_bounds(lower, upper, dt)
+    v_max: NDArray[Any] = (settings.velocity_fraction * (upper - lower)).astype(dt)
+    positions: NDArray[Any] = strategy.initializer(rng, lower, upper, count).astype(dt)
+    if seed_positions is not None and len(seed_positions):
+        seeds = np.clip(np.asarray(seed_positions, dtype=np.float64)[:count], lower, upper)
+        positions[: len(seeds)] = seeds
+    np.clip(positions, low, high, out=positions)
+    velocities: NDArray[Any] = rng.random(positions.shape, dtype=dt)
+    velocities *= 2.0
+    velocities -= 1.0
+    velocities *= v_max
+    values = np.asarray(cost(positions), dtype=np.float64)
+    evaluations = count
+    best_positions = positions.copy()
+    best_values = values.copy()
+    leader = int(np.argmin(best_values))
+    global_best = best_positions[leader].copy()
+    global_value = float(best_values[leader])
+    history: list[float] = []
+    mutation = strategy.mutation
+    buffer = np.empty_like(positions)
+    for k in range(total):
+        w = strategy.inertia(k, total)
+        c1, c2 = strategy.learning(k, total)
+        r = rng.random((2, *positions.shape), dtype=dt)
+        velocities *= w
+        r[0] *= c1
+        np.subtract(best_positions, positions, out=buffer)
+        buffer *= r[0]
+        velocities += buffer
+        r[1] *= c2
+        np.subtract(global_best, positions, out=buffer)
+        buffer *= r[1]
+        velocities += buffer
+        np.minimum(velocities, v_max, out=velocities)
+        np.maximum(velocities, -v_max, out=velocities)
+        positions += velocities
+        if mutation is not None and mutation.form == "literal":
+            mutation.literal_positions(positions, k + 1, total, rng)
+        np.minimum(positions, high, out=positions)
+        np.maximum(positions, low, out=positions)
+        mutants = None
+        parents = None
+        if mutation is not None and mutation.form == "notes":
+            # Cauchy mutants, evaluated in the same call as the swarm.
+            if mutation.target == "personal":
+                parents = rng.choice(count, min(mutation.mutants, count), replace=False)
+                base = best_positions[parents].astype(np.float64)
+            else:
+                parents = None
+                base = np.tile(global_best.astype(np.float64), (mutation.mutants, 1))
+            mutants = mutation.mutate(base, k, total, lower, upper, rng).astype(dt)
+            batch_values = np.asarray(cost(np.concatenate([positions, mutants])), np.float64)
+            values, mutant_values = batch_values[:count], batch_values[count:]
+            evaluations += count + len(mutants)
+        else:
+            values = np.asarray(cost(positions), dtype=np.float64)
+            evaluations += count
+        improved = values < best_values
+        np.copyto(best_positions, positions, where=improved[:, None])
+        np.copyto(best_values, values, where=improved)
+        if mutants is not None and parents is not None:
+            better = mutant_values < best_values[parents]
+            best_positions[parents[better]] = mutants[better]
+            best_values[parents[better]] = mutant_values[better]
+        leader = int(np.argmin(best_values))
+        if best_values[leader] < global_value:
+            global_value = float(best_values[leader])
+            global_best = best_positions[leader].copy()
+        if mutants is not None and parents is None:
+            pick = int(np.argmin(mutant_values))
+            if mutant_values[pick] < global_value:
+                global_value = float(mutant_values[pick])
+                global_best = mutants[pick].copy()
+        history.append(global_value)
+        if progress is not None:
+            progress(k + 1, total, global_value)
+    return SwarmResult(global_best.astype(np.float64), global_value, history, evaluations)

@@ -1,0 +1,435 @@
+"""Shortest horizontal path around the inflated threat discs: the planner's quality bound.
+
+Every threat k is a vertical cylinder of radius R_k; with the UAV diameter D its collision zone is
+the disc of radius R_k + D around the threat's axis. No feasible path can enter a collision zone,
+so the shortest *horizontal* path from start to goal that stays outside every disc is a lower bound
+on the horizontal projection, and hence on the 3-D length, of every feasible path.
+
+The graph is exact (a tangent visibility graph): nodes are start, goal and the tangent points of
+the lines start-disc, disc-goal and disc-disc (outer and inner bitangents); edges are the tangent
+segments that do not cut any disc, and the arcs between consecutive tangent points on one circle
+that do not run inside another disc. Dijkstra on it gives the exact shortest length. Everything
+is vectorised over points, segments and discs (100 threats take well under a second).
+
+Threats with a finite top (`top_m` AMSL): the cost treats a segment entirely above `top + D` as
+clear. Such a threat counts as an obstacle for the bound only if the UAV cannot be there at all:
+`top + D >= ceiling`, where `ceiling` is the highest altitude the AGL band allows over the disc
+(`gcs_planner.planning.seeding.overfly_ceilings_amsl_m` computes it as the highest terrain near
+the disc + `max_agl_m`). Dropping a threat only relaxes the problem: the bound stays a lower bound.
+
+Detour alternatives: for the threats nearest the start-goal line, each is forced to be passed on
+its left or its right side (a ray from its centre, perpendicular to the start-goal line, is made
+impassable on the other side); the shortest path of each combination is one alternative.
+
+Pure numpy/scipy, no I/O. Points are `(x_m, y_m)` in the local frame.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+BoolArray = NDArray[np.bool_]
+Point = Sequence[float] | FloatArray  # (x_m, y_m)
+
+_EPS_REL = 1e-9
+_ARC_STEP_RAD = math.radians(2.0)
+_TWO_PI = 2.0 * math.pi
+_CHUNK = 4096
+
+
+@dataclass(frozen=True)
+class Disc:
+    """A collision zone: centre and radius (threat radius + UAV diameter), metres."""
+
+    x_m: float
+    y_m: float
+    radius_m: float
+
+
+@dataclass(frozen=True)
+class DetourPath:
+    """A start-goal route outside every disc.
+
+    `polyline_m` is `(M, 2)`: arcs are drawn as circumscribed polygons (edges tangent to the
+    circle), so the polyline never enters a disc and is at most ~0.02 % longer than `length_m`.
+    `sides` holds (disc index, side) for the forced discs: -1 passed on its right, +1 on its left.
+    """
+
+    length_m: float
+    polyline_m: FloatArray
+    sides: tuple[tuple[int, int], ...] = ()
+
+
+def collision_discs(
+    threats: Sequence[tuple[float, float, float, float | None]],
+    diameter_m: float,
+    ceilings_amsl_m: Sequence[float] | None = None,
+) -> list[Disc]:
+    """Collision-zone discs of the threats `(x_m, y_m, radius_m, top_m)` that cannot be overflown.
+
+    `ceilings_amsl_m[k]` is the highest altitude the UAV may fly over threat k's disc (highest
+    terrain in it + max AGL). A threat with `top_m` None, or with `top_m + diameter_m >= ceiling`,
+    is an obstacle; the others are dropped. Without ceilings every threat is an obstacle.
+    """
+    if diameter_m < 0:
+        raise ValueError("diameter_m: must be >= 0")
+    discs: list[Disc] = []
+    for index, (x_m, y_m, radius_m, top_m) in enumerate(threats):
+        if radius_m < 0:
+            raise ValueError(f"threats[{index}].radius_m: must be >= 0")
+        overflown = (
+            top_m is not None
+            and ceilings_amsl_m is not None
+            and top_m + diameter_m < ceilings_amsl_m[index]
+        )
+        if not overflown:
+            discs.append(Disc(float(x_m), float(y_m), float(radius_m) + float(diameter_m)))
+    return discs
+
+
+def drop_contained(discs: Sequence[Disc]) -> list[Disc]:
+    """The discs not inside (or equal to) another one: the same free space, fewer obstacles."""
+    if not discs:
+        return []
+    c, r = _arrays(discs)
+    dist = np.hypot(c[:, None, 0] - c[None, :, 0], c[:, None, 1] - c[None, :, 1])
+    inside = dist + r[:, None] <= r[None, :]  # [i, j]: disc i inside disc j
+    same = inside & inside.T  # equal (to rounding): keep the first of them
+    order = np.arange(len(discs))
+    drop = (inside & ~same) | (same & (order[None, :] < order[:, None]))
+    np.fill_diagonal(drop, False)
+    gone = np.asarray(drop.any(axis=1), dtype=bool)
+    return [disc for index, disc in enumerate(discs) if not gone[index]]
+
+
+def _arrays(discs: Sequence[Disc]) -> tuple[FloatArray, FloatArray]:
+    centres = np.array([[d.x_m, d.y_m] for d in discs], dtype=float).reshape(-1, 2)
+    radii = np.array([d.radius_m for d in discs], dtype=float)
+    return centres, radii
+
+
+def _segments_clear(p: FloatArray, q: FloatArray, c: FloatArray, r: FloatArray) -> BoolArray:
+    """(S,) mask: segment p[s]-q[s] does not enter the interior of any disc (c (K, 2), r (K,))."""
+    ok = np.ones(len(p), dtype=bool)
+    for lo in range(0, len(p), _CHUNK):
+        a, b = p[lo : lo + _CHUNK, None, :], q[lo : lo + _CHUNK, None, :]
+        d = b - a
+        dd = np.maximum(np.sum(d * d, axis=-1), 1e-300)
+        t = np.clip(np.sum((c - a) * d, axis=-1) / dd, 0.0, 1.0)
+        gap = np.linalg.norm(a + t[..., None] * d - c, axis=-1)
+        ok[lo : lo + _CHUNK] = ~np.any(gap < r * (1.0 - _EPS_REL) - 1e-9, axis=1)
+    return ok
+
+
+@dataclass
+class _Graph:
+    """Nodes `points` (P, 2); edges a-b with weight, and for arcs (disc >= 0) start and sweep."""
+
+    discs: list[Disc]
+    points: FloatArray
+    edge_a: IntArray
+    edge_b: IntArray
+    weight: FloatArray
+    arc_disc: IntArray  # -1 for a straight segment
+    arc_start: FloatArray
+    arc_sweep: FloatArray
+
+
+def _tangent_candidates(
+    start: FloatArray, goal: FloatArray, c: FloatArray, r: FloatArray
+) -> tuple[IntArray, FloatArray, IntArray, IntArray]:
+    """Tangent points (disc, angle) and candidate segments (node a, node b); nodes 0/1 are the
+    start and goal, node 2 + i is tangent point i."""
+    disc_idx: list[IntArray] = []
+    angles: list[FloatArray] = []
+    seg_a: list[IntArray] = []
+    seg_b: list[IntArray] = []
+    count = 2
+
+    def add(disc: IntArray, angle: FloatArray) -> IntArray:
+        nonlocal count
+        disc_idx.append(disc)
+        angles.append(angle)
+        ids = np.arange(count, count + len(disc))
+        count += len(disc)
+        return ids
+
+    for end, point in enumerate((start, goal)):
+        dist = np.hypot(point[0] - c[:, 0], point[1] - c[:, 1])
+        seen = np.flatnonzero(dist > r)
+        base = np.arctan2(point[1] - c[seen, 1], point[0] - c[seen, 0])
+        half = np.arccos(r[seen] / dist[seen])
+        for sign in (1.0, -1.0):
+            ids = add(seen, base + sign * half)
+            seg_a.append(np.full(len(ids), end))
+            seg_b.append(ids)
+    i, j = np.triu_indices(len(r), k=1)
+    dist = np.hypot(c[j, 0] - c[i, 0], c[j, 1] - c[i, 1])
+    base = np.arctan2(c[j, 1] - c[i, 1], c[j, 0] - c[i, 0])
+    outer = dist > np.abs(r[i] - r[j])
+    inner = dist > r[i] + r[j]
+    for mask, ratio, flip in (
+        (outer, (r[i] - r[j]) / np.where(outer, dist, 1.0), 0.0),
+        (inner, (r[i] + r[j]) / np.where(inner, dist, 1.0), math.pi),
+    ):
+        half = np.arccos(np.clip(ratio[mask], -1.0, 1.0))
+        for sign in (1.0, -1.0):
+            angle = base[mask] + sign * half
+            seg_a.append(add(i[mask], angle))
+            seg_b.append(add(j[mask], angle + flip))
+    seg_a.append(np.array([0]))
+    seg_b.append(np.array([1]))
+    return (
+        np.concatenate(disc_idx).astype(np.intp),
+        np.concatenate(angles) % _TWO_PI,
+        np.concatenate(seg_a).astype(np.intp),
+        np.concatenate(seg_b).astype(np.intp),
+    )
+
+
+def _arcs(
+    disc_of: IntArray, angle_of: FloatArray, valid: BoolArray, c: FloatArray, r: FloatArray
+) -> tuple[IntArray, IntArray, IntArray, FloatArray, FloatArray]:
+    """Arcs between consecutive valid tangent points on each circle, outside the other discs."""
+    out_a, out_b, out_k, out_s, out_w = [], [], [], [], []
+    dist = np.hypot(c[:, None, 0] - c[None, :, 0], c[:, None, 1] - c[None, :, 1])
+    for k in range(len(r)):
+        ids = np.flatnonzero(valid & (disc_of == k)) + 2
+        if len(ids) < 2:
+            continue
+        order = np.argsort(angle_of[ids - 2], kind="stable")
+        ids = ids[order]
+        start = angle_of[ids - 2]
+        nxt = np.roll(ids, -1)
+        sweep = (angle_of[nxt - 2] - start) % _TWO_PI
+        others = np.flatnonzero((dist[k] < r[k] + r) & (dist[k] > np.abs(r[k] - r)))
+        free = np.ones(len(ids), dtype=bool)
+        if len(others):
+            d = dist[k, others]
+            half = np.arccos(np.clip((d**2 + r[k] ** 2 - r[others] ** 2) / (2 * d * r[k]), -1, 1))
+            centre = np.arctan2(c[others, 1] - c[k, 1], c[others, 0] - c[k, 0])
+            lo = (centre[None, :] - half[None, :] - start[:, None]) % _TWO_PI
+            free = ~np.any((lo < sweep[:, None]) | (lo + 2 * half[None, :] > _TWO_PI), axis=1)
+        out_a.append(ids[free])
+        out_b.append(nxt[free])
+        out_k.append(np.full(int(free.sum()), k))
+        out_s.append(start[free])
+        out_w.append(sweep[free])
+    if not out_a:
+        empty_i, empty_f = np.zeros(0, dtype=np.intp), np.zeros(0)
+        return empty_i, empty_i, empty_i, empty_f, empty_f
+    cat = np.concatenate
+    return cat(out_a), cat(out_b), cat(out_k).astype(np.intp), cat(out_s), cat(out_w)
+
+
+def _build_graph(start: FloatArray, goal: FloatArray, all_discs: Sequence[Disc]) -> _Graph:
+    discs = drop_contained(all_discs)
+    c, r = _arrays(discs)
+    disc_of, angle_of, seg_a, seg_b = _tangent_candidates(start, goal, c, r)
+    tangent = c[disc_of] + r[disc_of, None] * np.column_stack([np.cos(angle_of), np.sin(angle_of)])
+    points = np.vstack([start, goal, tangent])
+    valid = np.ones(len(disc_of), dtype=bool)
+    for lo in range(0, len(disc_of), _CHUNK):
+        part = tangent[lo : lo + _CHUNK, None, :]
+        inside = np.linalg.norm(part - c, axis=-1) < r * (1.0 - _EPS_REL)
+        inside[np.arange(inside.shape[0]), disc_of[lo : lo + _CHUNK]] = False
+        valid[lo : lo + _CHUNK] = ~inside.any(axis=1)
+    node_ok = np.concatenate([[True, True], valid])
+    keep = node_ok[seg_a] & node_ok[seg_b]
+    seg_a, seg_b = seg_a[keep], seg_b[keep]
+    clear = _segments_clear(points[seg_a], points[seg_b], c, r)
+    seg_a, seg_b = seg_a[clear], seg_b[clear]
+    arc_a, arc_b, arc_k, arc_s, arc_w = _arcs(disc_of, angle_of, valid, c, r)
+    n_seg = len(seg_a)
+    return _Graph(
+        discs=discs,
+        points=points,
+        edge_a=np.concatenate([seg_a, arc_a]),
+        edge_b=np.concatenate([seg_b, arc_b]),
+        weight=np.concatenate(
+            [np.linalg.norm(points[seg_b] - points[seg_a], axis=1), r[arc_k] * arc_w]
+        ),
+        arc_disc=np.concatenate([np.full(n_seg, -1, dtype=np.intp), arc_k]),
+        arc_start=np.concatenate([np.zeros(n_seg), arc_s]),
+        arc_sweep=np.concatenate([np.zeros(n_seg), arc_w]),
+    )
+
+
+def _arc_polyline(disc: Disc, start: float, sweep: float, forward: bool) -> FloatArray:
+    """Circumscribed polyline of an arc (edges tangent to the circle), ends excluded."""
+    n_steps = max(1, math.ceil(sweep / _ARC_STEP_RAD))
+    step = sweep / n_steps
+    angles = start + step * (np.arange(n_steps) + 0.5)
+    radius = disc.radius_m / math.cos(step / 2)
+    pts = np.column_stack([disc.x_m + radius * np.cos(angles), disc.y_m + radius * np.sin(angles)])
+    return pts if forward else pts[::-1]
+
+
+def _solve(graph: _Graph, allowed: BoolArray) -> tuple[float, FloatArray]:
+    """Dijkstra over the allowed edges; returns (length, polyline (M, 2)), (inf, empty) if none."""
+    edges = np.flatnonzero(allowed)
+    a, b = graph.edge_a[edges], graph.edge_b[edges]
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    n = len(graph.points)
+    order = np.lexsort((graph.weight[edges], lo * n + hi))
+    key = (lo * n + hi)[order]
+    first = np.concatenate([[True], key[1:] != key[:-1]]) if len(key) else np.zeros(0, bool)
+    chosen = edges[order][first]  # the lightest edge between each pair of nodes
+    ca, cb = graph.edge_a[chosen], graph.edge_b[chosen]
+    w = graph.weight[chosen] + 1e-12  # explicit, strictly positive weights
+    matrix = csr_matrix(
+        (np.concatenate([w, w]), (np.concatenate([ca, cb]), np.concatenate([cb, ca]))),
+        shape=(n, n),
+    )
+    dist, pred = dijkstra(matrix, directed=True, indices=0, return_predecessors=True)
+    if not np.isfinite(dist[1]):
+        return math.inf, np.empty((0, 2))
+    route = [1]
+    while route[-1] != 0:
+        route.append(int(pred[route[-1]]))
+    route.reverse()
+    steps = np.array(route)
+    step_keys = np.minimum(steps[:-1], steps[1:]) * n + np.maximum(steps[:-1], steps[1:])
+    step_edges = chosen[np.searchsorted(key[first], step_keys)]
+    parts: list[FloatArray] = [graph.points[0][None, :]]
+    length = 0.0
+    for (u, v), edge in zip(itertools.pairwise(route), step_edges, strict=True):
+        length += float(graph.weight[edge])
+        k = int(graph.arc_disc[edge])
+        if k >= 0 and graph.arc_sweep[edge] > 0.0:
+            forward = int(graph.edge_a[edge]) == u
+            start, sweep = float(graph.arc_start[edge]), float(graph.arc_sweep[edge])
+            parts.append(_arc_polyline(graph.discs[k], start, sweep, forward))
+        parts.append(graph.points[v][None, :])
+    return length, np.vstack(parts)
+
+
+def _check_endpoints(start: FloatArray, goal: FloatArray, discs: Sequence[Disc]) -> None:
+    c, r = _arrays(discs)
+    for name, point in (("start", start), ("goal", goal)):
+        if np.any(np.hypot(point[0] - c[:, 0], point[1] - c[:, 1]) < r * (1.0 - _EPS_REL)):
+            raise ValueError(f"{name}: inside a collision zone")
+
+
+def shortest_path(start_xy_m: Point, goal_xy_m: Point, discs: Sequence[Disc]) -> DetourPath:
+    """The exact shortest horizontal start-goal path outside every disc (length inf if none)."""
+    start, goal = np.asarray(start_xy_m, dtype=float), np.asarray(goal_xy_m, dtype=float)
+    _check_endpoints(start, goal, discs)
+    graph = _build_graph(start, goal, discs)
+    length, polyline = _solve(graph, np.ones(len(graph.weight), dtype=bool))
+    return DetourPath(length, polyline)
+
+
+def _ray_crossings(graph: _Graph, origin: FloatArray, u: FloatArray) -> BoolArray:
+    """(E,) mask: the edge crosses the ray origin + t u, t > 0."""
+    p, q = graph.points[graph.edge_a], graph.points[graph.edge_b]
+    d = q - p
+    denom = u[0] * d[:, 1] - u[1] * d[:, 0]
+    safe = np.where(np.abs(denom) < 1e-15, 1.0, denom)
+    w = p - origin
+    t = (w[:, 0] * d[:, 1] - w[:, 1] * d[:, 0]) / safe
+    s = (w[:, 0] * u[1] - w[:, 1] * u[0]) / safe
+    hits = (np.abs(denom) >= 1e-15) & (t > 0.0) & (s >= 0.0) & (s <= 1.0)
+    arcs = graph.arc_disc >= 0
+    c, r = _arrays(graph.discs)
+    k = graph.arc_disc[arcs]
+    wc = origin - c[k]
+    b = wc @ u
+    term = b * b - (np.sum(wc * wc, axis=1) - r[k] ** 2)
+    root = np.sqrt(np.maximum(term, 0.0))
+    on_arc = np.zeros(len(k), dtype=bool)
+    for t_hit in (-b - root, -b + root):
+        hit = wc + t_hit[:, None] * u
+        angle = np.arctan2(hit[:, 1], hit[:, 0])
+        within = (angle - graph.arc_start[arcs]) % _TWO_PI <= graph.arc_sweep[arcs]
+        on_arc |= (term >= 0) & (t_hit > 0.0) & within
+    hits[arcs] = on_arc
+    result: BoolArray = hits
+    return result
+
+
+def detour_alternatives(
+    start_xy_m: Point,
+    goal_xy_m: Point,
+    discs: Sequence[Disc],
+    max_paths: int = 8,
+    max_forced: int = 5,
+) -> list[DetourPath]:
+    """Distinct start-goal routes outside every disc, shortest first (the first is the bound).
+
+    The `max_forced` discs nearest the start-goal segment are each forced to be passed on the left
+    or on the right (2**max_forced combinations); each combination's shortest path is a candidate.
+    Duplicates (`same_route`) are dropped; at most `max_paths` are returned.
+    """
+    if max_paths < 1:
+        raise ValueError("max_paths: must be >= 1")
+    start, goal = np.asarray(start_xy_m, dtype=float), np.asarray(goal_xy_m, dtype=float)
+    _check_endpoints(start, goal, discs)
+    graph = _build_graph(start, goal, discs)
+    every = np.ones(len(graph.weight), dtype=bool)
+    best_len, best_line = _solve(graph, every)
+    if math.isinf(best_len):
+        return []
+    found = [DetourPath(best_len, best_line)]
+    axis = goal - start
+    norm = float(np.hypot(*axis))
+    left = np.array([-axis[1], axis[0]]) / norm if norm > 0 else np.array([0.0, 1.0])
+    c, r = _arrays(discs)
+    gaps = _segments_gap(c, start, goal) - r
+    forced = [int(k) for k in np.argsort(gaps, kind="stable")[:max_forced]]
+    crossing = {
+        (k, side): _ray_crossings(graph, c[k], side * left) for k in forced for side in (-1, 1)
+    }
+    for sides in itertools.product((-1, 1), repeat=len(forced)):
+        # passing disc k on `side` means never crossing its ray towards the other side
+        allowed = every.copy()
+        for k, side in zip(forced, sides, strict=True):
+            allowed &= ~crossing[(k, -side)]
+        length, line = _solve(graph, allowed)
+        if math.isinf(length):
+            continue
+        candidate = DetourPath(length, line, tuple(zip(forced, sides, strict=True)))
+        if not any(same_route(candidate, p) for p in found):
+            found.append(candidate)
+    found.sort(key=lambda p: p.length_m)
+    return found[:max_paths]
+
+
+def _segments_gap(c: FloatArray, p: FloatArray, q: FloatArray) -> FloatArray:
+    """(K,) distances from the centres c (K, 2) to the segment p-q."""
+    d = q - p
+    dd = max(float(d @ d), 1e-300)
+    t = np.clip((c - p) @ d / dd, 0.0, 1.0)
+    result: FloatArray = np.linalg.norm(p + t[:, None] * d - c, axis=1)
+    return result
+
+
+def _resampled(polyline_m: FloatArray, count: int) -> FloatArray:
+    steps = np.linalg.norm(np.diff(polyline_m, axis=0), axis=1)
+    arc = np.concatenate([[0.0], np.cumsum(steps)])
+    at = np.linspace(0.0, arc[-1], count)
+    return np.column_stack([np.interp(at, arc, polyline_m[:, i]) for i in (0, 1)])
+
+
+def same_route(a: DetourPath, b: DetourPath, tolerance: float = 1e-3) -> bool:
+    """True when two routes have the same length and geometry (to `tolerance` x length)."""
+    scale = max(a.length_m, b.length_m)
+    if abs(a.length_m - b.length_m) > tolerance * scale:
+        return False
+    gap = np.linalg.norm(_resampled(a.polyline_m, 64) - _resampled(b.polyline_m, 64), axis=1)
+    return bool(gap.max() <= tolerance * scale)
+
+
+def polyline_length_m(polyline_m: FloatArray) -> float:
+    """Length of a polyline `(M, 2)` or `(M, 3)`, metres."""
+    return float(np.sum(np.linalg.norm(np.diff(polyline_m, axis=0), axis=1)))

@@ -1,0 +1,249 @@
+"""Reading terrain: DEM files (GeoTIFF, SRTM .hgt, ESRI .asc, .npy), the builtin DEM, synthetic
+and inline grids, and scenario files. Every failure is a `ScenarioError` naming the field.
+
+The product never reads `../shared`: the builtin terrain comes from matplotlib's sample data.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import re
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gcs_planner.planning.errors import ScenarioError
+from gcs_planner.planning.problem import ScenarioLimits, check_limits
+from gcs_planner.planning.scenario import (
+    BuiltinTerrain,
+    CellSize,
+    FileTerrain,
+    GridTerrain,
+    Scenario,
+    StoredTerrain,
+    SyntheticTerrain,
+    TerrainSpec,
+    parse_scenario,
+)
+from gcs_planner.planning.synthetic import synthetic_terrain
+from gcs_planner.planning.terrain import Terrain
+
+StoredLookup = Callable[[str], Terrain]
+FIELD = "terrain.file"
+SUFFIXES = (".tif", ".tiff", ".hgt", ".asc", ".npy")
+_GEOGRAPHIC_MODEL = 2  # GTModelTypeGeoKey: latitude/longitude grid in degrees
+
+
+def metres_per_degree(lat_deg: float) -> tuple[float, float]:
+    """(east, north) metres per degree of longitude and latitude on WGS84 at `lat_deg`."""
+    phi = math.radians(lat_deg)
+    north = 111132.954 - 559.822 * math.cos(2 * phi) + 1.175 * math.cos(4 * phi)
+    east = 111412.84 * math.cos(phi) - 93.5 * math.cos(3 * phi) + 0.118 * math.cos(5 * phi)
+    return east, north
+
+
+def _cells(cell_size_m: CellSize | None, field: str) -> tuple[float, float] | None:
+    if cell_size_m is None:
+        return None
+    if isinstance(cell_size_m, int | float):
+        sizes = (float(cell_size_m), float(cell_size_m))
+    else:
+        sizes = (float(cell_size_m[0]), float(cell_size_m[1]))
+    if not all(math.isfinite(s) and s > 0 for s in sizes):
+        raise ScenarioError(field, f"cell sizes must be positive, got {cell_size_m}")
+    return sizes
+
+
+def _make(grid: NDArray[np.float64], cells: tuple[float, float] | None, field: str) -> Terrain:
+    if cells is None:
+        raise ScenarioError(field, "this format carries no cell size: give cell_size_m")
+    if grid.ndim != 2 or min(grid.shape) < 2:
+        raise ScenarioError(field, f"needs a 2-D grid of at least 2 x 2, got shape {grid.shape}")
+    return Terrain(grid, cells[0], cells[1])
+
+
+def _read_tiff(data: bytes, override: tuple[float, float] | None) -> Terrain:
+    import tifffile
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # tifffile warns about GDAL_NODATA it cannot cast
+        with tifffile.TiffFile(io.BytesIO(data)) as tif:
+            page = tif.pages[0]
+            grid = np.asarray(page.asarray(), dtype=np.float64)
+            tags = {tag.name: tag.value for tag in page.tags.values()}  # type: ignore[union-attr]
+    grid = np.squeeze(grid)
+    nodata = tags.get("GDAL_NODATA")
+    if nodata is not None:
+        try:
+            value = float(str(nodata).strip().strip("\x00"))
+        except ValueError:
+            value = math.nan
+        if math.isfinite(value):
+            grid = np.where(np.isclose(grid, value, rtol=1e-6), np.nan, grid)
+    cells = override
+    scale = tags.get("ModelPixelScaleTag")
+    if cells is None and scale is not None:
+        sx, sy = float(scale[0]), float(scale[1])
+        geo = tags.get("GeoKeyDirectoryTag")
+        tie = tags.get("ModelTiepointTag")
+        if geo is not None and _model_type(geo) == _GEOGRAPHIC_MODEL and tie is not None:
+            lat_deg = float(tie[4]) - sy * grid.shape[0] / 2
+            east, north = metres_per_degree(lat_deg)
+            cells = (sx * east, sy * north)
+        else:
+            cells = (sx, sy)
+    return _make(grid, cells, FIELD)
+
+
+def _model_type(geokeys: tuple[int, ...]) -> int | None:
+    keys = list(geokeys)
+    for i in range(4, len(keys) - 3, 4):
+        if keys[i] == 1024 and keys[i + 1] == 0:
+            return int(keys[i + 3])
+    return None
+
+
+def _read_hgt(data: bytes, filename: str, override: tuple[float, float] | None) -> Terrain:
+    samples = len(data) // 2
+    side = math.isqrt(samples)
+    if side * side != samples or side < 2 or len(data) % 2:
+        raise ScenarioError(FIELD, f"{filename}: an SRTM .hgt file holds a square of int16")
+    grid = np.frombuffer(data, dtype=">i2").reshape(side, side).astype(np.float64)
+    grid[grid == -32768] = np.nan
+    cells = override
+    if cells is None:
+        match = re.match(r"([NS])(\d{1,2})[EW]\d{1,3}", Path(filename).name.upper())
+        if match is None:
+            reason = f"{filename}: name is not like N36W084.hgt, give cell_size_m"
+            raise ScenarioError(FIELD, reason)
+        lat_deg = int(match.group(2)) * (1 if match.group(1) == "N" else -1) + 0.5
+        east, north = metres_per_degree(lat_deg)
+        step_deg = 1.0 / (side - 1)
+        cells = (step_deg * east, step_deg * north)
+    return _make(grid, cells, FIELD)
+
+
+def _read_asc(data: bytes, override: tuple[float, float] | None) -> Terrain:
+    try:
+        lines = data.decode("ascii").splitlines()
+    except UnicodeDecodeError:
+        raise ScenarioError(FIELD, "an ESRI ASCII grid must be ASCII text") from None
+    header: dict[str, str] = {}
+    body_start = 0
+    for line in lines:
+        parts = line.split()
+        if len(parts) != 2 or not parts[0][:1].isalpha():
+            break
+        header[parts[0].lower()] = parts[1]
+        body_start += 1
+    try:
+        ncols, nrows = int(header["ncols"]), int(header["nrows"])
+        if "cellsize" in header:
+            dx = dy = float(header["cellsize"])
+        else:
+            dx, dy = float(header["dx"]), float(header["dy"])
+        values = np.array(" ".join(lines[body_start:]).split(), dtype=np.float64)
+    except KeyError as exc:
+        raise ScenarioError(FIELD, f"ESRI ASCII grid header lacks {exc.args[0]}") from None
+    except ValueError as exc:
+        raise ScenarioError(FIELD, f"ESRI ASCII grid is not numeric: {exc}") from None
+    if values.size != ncols * nrows:
+        raise ScenarioError(FIELD, f"ESRI ASCII grid has {values.size} values, not {nrows}x{ncols}")
+    grid = values.reshape(nrows, ncols)
+    if "nodata_value" in header:
+        grid[grid == float(header["nodata_value"])] = np.nan
+    return _make(grid, override or (dx, dy), FIELD)
+
+
+def _read_npy(data: bytes, override: tuple[float, float] | None) -> Terrain:
+    try:
+        array = np.load(io.BytesIO(data), allow_pickle=False)
+        grid = np.asarray(array, dtype=np.float64)
+    except (ValueError, OSError, TypeError) as exc:
+        raise ScenarioError(FIELD, f"not a numeric .npy array: {exc}") from None
+    return _make(grid, override, FIELD)
+
+
+def read_terrain_bytes(data: bytes, filename: str, cell_size_m: CellSize | None) -> Terrain:
+    """Decode a DEM file's bytes; the format comes from the file name's suffix."""
+    override = _cells(cell_size_m, "terrain.cell_size_m")
+    suffix = Path(filename).suffix.lower()
+    try:
+        if suffix in (".tif", ".tiff"):
+            return _read_tiff(data, override)
+        if suffix == ".hgt":
+            return _read_hgt(data, filename, override)
+        if suffix == ".asc":
+            return _read_asc(data, override)
+        if suffix == ".npy":
+            return _read_npy(data, override)
+    except ScenarioError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - any decoder failure is bad input, named
+        raise ScenarioError(FIELD, f"cannot decode {filename}: {exc}") from None
+    raise ScenarioError(FIELD, f"unknown terrain format {suffix!r}; use one of {SUFFIXES}")
+
+
+def jacksboro_terrain() -> Terrain:
+    """matplotlib's bundled USGS DEM (3 arc-second cells converted to metres)."""
+    from matplotlib import cbook
+
+    dem: Any = cbook.get_sample_data("jacksboro_fault_dem.npz")
+    grid = np.asarray(dem["elevation"], dtype=np.float64)
+    lat_deg = (float(dem["ymin"]) + float(dem["ymax"])) / 2
+    east, north = metres_per_degree(lat_deg)
+    return Terrain(grid, float(dem["dx"]) * east, float(dem["dy"]) * north)
+
+
+def load_terrain(
+    spec: TerrainSpec, base_dir: Path | None, stored: StoredLookup | None = None
+) -> Terrain:
+    """The terrain a scenario names; relative files resolve against `base_dir`."""
+    if isinstance(spec, FileTerrain):
+        path = Path(spec.file)
+        if not path.is_absolute() and base_dir is not None:
+            path = base_dir / path
+        try:
+            data = path.read_bytes()
+        except OSError as exc:
+            raise ScenarioError(FIELD, f"cannot read {path}: {exc.strerror or exc}") from None
+        return read_terrain_bytes(data, path.name, spec.cell_size_m)
+    if isinstance(spec, GridTerrain):
+        grid = np.asarray(spec.grid_m, dtype=np.float64)
+        return _make(grid, _cells(spec.cell_size_m, "terrain.cell_size_m"), "terrain.grid_m")
+    if isinstance(spec, SyntheticTerrain):
+        return synthetic_terrain(spec.synthetic)
+    if isinstance(spec, BuiltinTerrain):
+        return jacksboro_terrain()
+    if isinstance(spec, StoredTerrain):
+        if stored is None:
+            raise ScenarioError("terrain.id", "stored terrains are only available in the service")
+        try:
+            return stored(spec.id)
+        except KeyError:
+            raise ScenarioError("terrain.id", f"no stored terrain {spec.id!r}") from None
+    raise ScenarioError("terrain", f"unsupported terrain {type(spec).__name__}")
+
+
+def load_scenario_file(
+    path: Path, limits: ScenarioLimits | None = None
+) -> tuple[Scenario, Terrain]:
+    """Read, validate and load a scenario JSON file and its terrain."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError("scenario", f"cannot read {path}: {exc}") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ScenarioError("scenario", f"not valid JSON: {exc}") from None
+    scenario = parse_scenario(data)
+    terrain = load_terrain(scenario.terrain, path.parent)
+    check_limits(scenario, terrain, limits or ScenarioLimits())
+    return scenario, terrain

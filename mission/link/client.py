@@ -1,0 +1,162 @@
+"""`MissionClient`: upload (verified by read-back), download, clear and set current."""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Sequence
+from types import TracebackType
+
+from mission.items import MissionItem, MissionType
+from mission.link.compare import mission_differences
+from mission.link.download import clear_items, download_items, set_current_item
+from mission.link.errors import ConnectionFailedError, MissionVerifyError
+from mission.link.messages import GCS_COMPONENT_ID, GCS_SYSTEM_ID, Heartbeat, MavAutopilot
+from mission.link.results import (
+    ClearResult,
+    DownloadResult,
+    RetryPolicy,
+    SetCurrentResult,
+    UploadResult,
+)
+from mission.link.session import Clock, Session
+from mission.link.transport import Transport
+from mission.link.upload import upload_items
+
+log = logging.getLogger(__name__)
+
+
+class MissionClient:
+    """The GCS end of the mission protocol towards one vehicle. Every wait is bounded."""
+
+    def __init__(
+        self,
+        transport: Transport,
+        target_system: int = 1,
+        target_component: int = 1,
+        policy: RetryPolicy | None = None,
+        clock: Clock = time.monotonic,
+    ) -> None:
+        self.transport = transport
+        self.policy = policy or RetryPolicy()
+        self.session = Session(transport, target_system, target_component, clock)
+
+    @property
+    def autopilot(self) -> int | None:
+        """`MAV_AUTOPILOT` from the target's heartbeat, once one was seen."""
+        return self.session.autopilot
+
+    def wait_heartbeat(self, timeout_s: float = 5.0) -> Heartbeat:
+        return self.session.wait_heartbeat(timeout_s)
+
+    def upload(
+        self,
+        items: Sequence[MissionItem],
+        mission_type: int = MissionType.MISSION,
+        verify: bool = True,
+    ) -> UploadResult:
+        """Upload `items` (renumbered 0..n-1); with `verify`, read back and compare.
+
+        An upload whose final ACK never came is always read back: it succeeds only if the
+        vehicle holds exactly the items.
+
+        Raises `MissionUploadError` (ACK code), `MissionTimeoutError` (phase, seq),
+        `MissionVerifyError` (the read-back differs) - never returns an unaccepted upload.
+        """
+        started = self.session.clock()
+        sent, retries, acked = upload_items(self.session, items, mission_type, self.policy)
+        if acked and not verify:
+            return UploadResult(
+                items_sent=len(sent),
+                mission_type=mission_type,
+                retries=retries,
+                duration_s=self.session.clock() - started,
+                verified=False,
+            )
+        back = self.download(mission_type)
+        skip = self._rewritten_seqs(mission_type, len(sent))
+        problems = mission_differences(sent, back.items, skip)
+        if problems:
+            raise MissionVerifyError(problems)
+        return UploadResult(
+            items_sent=len(sent),
+            mission_type=mission_type,
+            retries=retries + back.retries,
+            duration_s=self.session.clock() - started,
+            verified=True,
+            skipped_seqs=tuple(sorted(skip)),
+            read_back=back.items,
+        )
+
+    def _rewritten_seqs(self, mission_type: int, count: int) -> frozenset[int]:
+        # ArduPilot answers seq 0 of the mission with its own home position.
+        if (
+            mission_type == MissionType.MISSION
+            and self.autopilot == MavAutopilot.ARDUPILOTMEGA
+            and count > 0
+        ):
+            return frozenset({0})
+        return frozenset()
+
+    def download(self, mission_type: int = MissionType.MISSION) -> DownloadResult:
+        started = self.session.clock()
+        items, retries = download_items(self.session, mission_type, self.policy)
+        return DownloadResult(
+            items=items,
+            mission_type=mission_type,
+            retries=retries,
+            duration_s=self.session.clock() - started,
+        )
+
+    def clear(self, mission_type: int = MissionType.MISSION) -> ClearResult:
+        started = self.session.clock()
+        retries = clear_items(self.session, mission_type, self.policy)
+        return ClearResult(mission_type, retries, self.session.clock() - started)
+
+    def set_current(self, seq: int) -> SetCurrentResult:
+        started = self.session.clock()
+        retries = set_current_item(self.session, seq, self.policy)
+        return SetCurrentResult(seq, retries, self.session.clock() - started)
+
+    def close(self) -> None:
+        self.transport.close()
+
+    def __enter__(self) -> MissionClient:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+
+def connect(
+    url: str,
+    target_system: int = 1,
+    target_component: int = 1,
+    timeout_s: float = 1.5,
+    retries: int = 5,
+    item_timeout_s: float = 0.25,
+    heartbeat_timeout_s: float = 5.0,
+    source_system: int = GCS_SYSTEM_ID,
+    source_component: int = GCS_COMPONENT_ID,
+) -> MissionClient:
+    """Open `url` (udpin:/udpout:/tcp:/tcpin:/DEVICE,BAUD), wait for the target's heartbeat.
+
+    Raises `ConnectionFailedError` when the link cannot be opened or stays silent.
+    """
+    from mission.link.mavlink_adapter import open_transport
+
+    policy = RetryPolicy(timeout_s=timeout_s, item_timeout_s=item_timeout_s, retries=retries)
+    transport = open_transport(url, source_system, source_component)
+    client = MissionClient(transport, target_system, target_component, policy)
+    try:
+        client.wait_heartbeat(heartbeat_timeout_s)
+    except ConnectionFailedError:
+        client.close()
+        raise
+    log.debug("connected to %s, autopilot %s", url, client.autopilot)
+    return client

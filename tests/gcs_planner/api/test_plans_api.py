@@ -1,0 +1,145 @@
+"""The plans API over the in-process test client, with real worker processes running a fake job.
+
+The fake job (`tests.gcs_planner.jobs.fake_jobs.stepping_job`) takes `iterations` steps of `seed`
+milliseconds, so lifecycle, progress, cancellation and SSE are tested without the planner's cost.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from typing import Any
+
+import pytest
+from fastapi.testclient import TestClient
+
+from gcs_planner.api.main import create_app
+from tests.gcs_planner.api.support import make_settings, plan_body, wait_until
+from tests.gcs_planner.jobs import fake_jobs
+
+TOKEN = "s3cret"
+AUTH = {"Authorization": f"Bearer {TOKEN}"}
+
+
+@pytest.fixture(scope="module")
+def client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
+    settings = make_settings(tmp_path_factory.mktemp("api"), api_token=TOKEN)
+    app = create_app(settings, job=fake_jobs.stepping_job)
+    with TestClient(app, raise_server_exceptions=False) as test_client:
+        yield test_client
+
+
+def get_plan(client: TestClient, plan_id: str) -> dict[str, Any]:
+    response = client.get(f"/v1/plans/{plan_id}")
+    assert response.status_code == 200
+    body: dict[str, Any] = response.json()
+    return body
+
+
+def create(client: TestClient, **overrides: Any) -> str:
+    response = client.post("/v1/plans", json=plan_body(**overrides), headers=AUTH)
+    assert response.status_code == 202, response.text
+    body = response.json()
+    assert body["status"] == "queued"
+    return str(body["id"])
+
+
+def test_health_and_readiness(client: TestClient) -> None:
+    assert client.get("/healthz").json() == {"status": "ok"}
+    ready = wait_until(lambda: client.get("/readyz").json(), lambda b: b["status"] == "ready")
+    assert ready == {"status": "ready", "database": True, "workers": True}
+
+
+def test_a_plan_goes_from_queued_to_feasible_with_progress_and_report(client: TestClient) -> None:
+    plan_id = create(client, iterations=8, seed=0)
+    done = wait_until(lambda: get_plan(client, plan_id), lambda b: b["status"] == "feasible")
+    assert done["progress"] == {"iteration": 8, "of": 8, "best_cost": pytest.approx(125.0)}
+    assert done["report"]["iterations"] == 8
+    assert done["request"]["particles"] == 30
+    assert sorted(done["exports"]) == ["mission.waypoints", "plot.png"]
+    plot = client.get(f"/v1/plans/{plan_id}/plot.png")
+    assert plot.status_code == 200 and plot.content.startswith(b"\x89PNG")
+    assert plot.headers["content-type"] == "image/png"
+    assert plot.headers["content-disposition"] == f'attachment; filename="plan-{plan_id}.png"'
+    waypoints = client.get(f"/v1/plans/{plan_id}/mission.waypoints")
+    assert waypoints.headers["content-type"].startswith("text/plain")
+    assert waypoints.text == "QGC WPL 110\n"
+    missing = client.get(f"/v1/plans/{plan_id}/path.kml")
+    assert missing.status_code == 404 and "path.kml" in missing.json()["detail"]
+
+
+def test_events_stream_progress_then_the_final_status(client: TestClient) -> None:
+    plan_id = create(client, iterations=40, seed=10)
+    events: list[tuple[str, dict[str, Any]]] = []
+    with client.stream("GET", f"/v1/plans/{plan_id}/events") as response:
+        assert response.status_code == 200
+        assert response.headers["content-type"].startswith("text/event-stream")
+        name = ""
+        for line in response.iter_lines():
+            if line.startswith("event: "):
+                name = line.removeprefix("event: ")
+            elif line.startswith("data: "):
+                events.append((name, json.loads(line.removeprefix("data: "))))
+    names = [name for name, _ in events]
+    assert names[-1] == "done" and names.count("done") == 1
+    assert events[-1][1]["status"] == "feasible"
+    iterations = [data["iteration"] for name, data in events if name == "progress"]
+    assert iterations == sorted(iterations) and len(iterations) >= 2
+    assert events[-1][1]["iteration"] == 40
+
+
+def test_events_of_a_finished_plan_end_at_once(client: TestClient) -> None:
+    plan_id = create(client, iterations=1, seed=0)
+    wait_until(lambda: get_plan(client, plan_id), lambda b: b["status"] == "feasible")
+    response = client.get(f"/v1/plans/{plan_id}/events")
+    assert response.text.count("event: done") == 1 and "event: progress" not in response.text
+
+
+def test_delete_cancels_a_running_plan(client: TestClient) -> None:
+    plan_id = create(client, iterations=3000, seed=10)
+    wait_until(lambda: get_plan(client, plan_id), lambda b: b["progress"]["iteration"] >= 1)
+    response = client.delete(f"/v1/plans/{plan_id}", headers=AUTH)
+    assert response.status_code == 202
+    done = wait_until(lambda: get_plan(client, plan_id), lambda b: b["status"] != "running")
+    assert done["status"] == "cancelled" and done["progress"]["iteration"] < 3000
+    again = client.delete(f"/v1/plans/{plan_id}", headers=AUTH)
+    assert again.status_code == 409 and "cancelled" in again.json()["detail"]
+    assert client.get(f"/v1/plans/{plan_id}/mission.waypoints").status_code == 404
+
+
+def test_exports_of_an_unfinished_plan_are_a_conflict(client: TestClient) -> None:
+    plan_id = create(client, iterations=3000, seed=10)
+    response = client.get(f"/v1/plans/{plan_id}/mission.plan")
+    assert response.status_code == 409
+    client.delete(f"/v1/plans/{plan_id}", headers=AUTH)
+    wait_until(lambda: get_plan(client, plan_id), lambda b: b["status"] == "cancelled")
+
+
+def test_listing_pages_newest_first(client: TestClient) -> None:
+    ids = [create(client, iterations=1, seed=0) for _ in range(3)]
+    page = client.get("/v1/plans", params={"limit": 2, "offset": 0}).json()
+    assert [item["id"] for item in page["items"]] == ids[::-1][:2]
+    assert page["limit"] == 2 and page["offset"] == 0 and page["total"] >= 3
+    rest = client.get("/v1/plans", params={"limit": 2, "offset": 1}).json()
+    assert rest["items"][0]["id"] == ids[1]
+    assert client.get("/v1/plans", params={"limit": 0}).status_code == 422
+
+
+def test_unknown_ids_are_404(client: TestClient) -> None:
+    for path in ("/v1/plans/nope", "/v1/plans/nope/events", "/v1/plans/nope/path.geojson"):
+        response = client.get(path)
+        assert response.status_code == 404 and "nope" in response.json()["detail"]
+    assert client.delete("/v1/plans/nope", headers=AUTH).status_code == 404
+    assert client.get("/v1/uploads/nope").status_code == 404
+    assert client.get("/v1/terrains/nope").status_code == 404
+
+
+def test_write_endpoints_need_the_token(client: TestClient) -> None:
+    for headers in ({}, {"Authorization": "Bearer wrong"}, {"Authorization": TOKEN}):
+        response = client.post("/v1/plans", json=plan_body(), headers=headers)
+        assert response.status_code == 401
+        assert response.headers["www-authenticate"] == "Bearer"
+    response = client.post("/v1/terrains", files={"file": ("a.npy", b"x")})
+    assert response.status_code == 401
+    assert client.delete("/v1/plans/nope").status_code == 401
+    assert client.get("/v1/plans").status_code == 200  # reads stay open

@@ -1,0 +1,178 @@
+"""`gcs-planner upload/download/clear/mock-autopilot`: exit codes, messages, real sockets."""
+
+from __future__ import annotations
+
+import os
+import selectors
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from gcs_planner.cli.main import main
+from mission.formats import load_mission_file, write_waypoints
+from mission.items import Frame, MissionItem
+from mission.link.compare import mission_differences
+from mission.mock import NO_ANSWER, MockAutopilot
+
+CLI = [sys.executable, "-m", "gcs_planner"]
+
+
+def mission(n: int = 5) -> list[MissionItem]:
+    home = MissionItem.home(-35.363262, 149.165237, 584.0)
+    wps = [
+        MissionItem.waypoint(-35.36 + i * 1e-4, 149.16, 30.0, Frame.GLOBAL_RELATIVE_ALT)
+        for i in range(n - 1)
+    ]
+    return [item.with_seq(seq) for seq, item in enumerate([home, *wps])]
+
+
+@pytest.fixture
+def mission_file(tmp_path: Path) -> Path:
+    path = tmp_path / "plan.waypoints"
+    path.write_text(write_waypoints(mission()))
+    return path
+
+
+def test_upload_download_clear_against_the_mock(
+    mission_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with MockAutopilot("udpin:127.0.0.1:0") as autopilot:
+        url = autopilot.connect_url
+        assert main(["upload", str(mission_file), "--connect", url]) == 0
+        assert "uploaded 5 items" in capsys.readouterr().out
+        assert autopilot.mission() == mission()
+        out = tmp_path / "back.waypoints"
+        assert main(["download", "--connect", url, "--out", str(out)]) == 0
+        skip = frozenset({0})  # ArduPilot's own home
+        assert mission_differences(mission(), load_mission_file(out), skip) == []
+        assert main(["clear", "--connect", url]) == 0
+        assert autopilot.mission() == []
+
+
+def test_upload_of_a_plan_file_over_tcp(tmp_path: Path) -> None:
+    pytest.importorskip("mission.formats.qgc_plan")
+    from mission.formats import save_mission_file
+
+    plan = save_mission_file(tmp_path / "m.plan", mission())
+    with MockAutopilot("tcpin:127.0.0.1:0", profile="px4") as autopilot:
+        assert main(["upload", str(plan), "--connect", autopilot.connect_url]) == 0
+        assert mission_differences(mission(), autopilot.mission()) == []
+
+
+@pytest.mark.parametrize(
+    ("reject", "cause"),
+    [("NO_SPACE", "NO_SPACE"), ("DENIED", "DENIED"), ("UNSUPPORTED_FRAME", "UNSUPPORTED_FRAME")],
+)
+def test_refused_upload_exits_1_with_the_cause_in_one_line(
+    reject: str, cause: str, mission_file: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from mission.mock import parse_reject
+
+    with MockAutopilot("udpin:127.0.0.1:0", reject=parse_reject(reject)) as autopilot:
+        code = main(["upload", str(mission_file), "--connect", autopilot.connect_url])
+    err = capsys.readouterr().err.strip()
+    assert code == 1
+    assert len(err.splitlines()) == 1
+    assert err.startswith("gcs-planner: upload failed:") and cause in err
+
+
+def test_silent_vehicle_exits_1_with_a_timeout(
+    mission_file: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with MockAutopilot("udpin:127.0.0.1:0", reject=NO_ANSWER) as autopilot:
+        argv = ["upload", str(mission_file), "--connect", autopilot.connect_url]
+        code = main([*argv, "--timeout-s", "0.2", "--retries", "2"])
+    assert code == 1
+    assert "timeout" in capsys.readouterr().err
+
+
+def test_no_vehicle_exits_1(mission_file: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    with MockAutopilot("udpin:127.0.0.1:0") as autopilot:
+        url = autopilot.connect_url
+    code = main(["upload", str(mission_file), "--connect", url, "--heartbeat-timeout-s", "0.3"])
+    assert code == 1
+    assert "no heartbeat" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("argv", "field"),
+    [
+        (["upload", "missing.waypoints", "--connect", "udpout:127.0.0.1:9"], "FILE"),
+        (["upload", "{file}", "--connect", "udpout:127.0.0.1"], "--connect"),
+        (["upload", "{file}", "--connect", "bogus:1:2"], "--connect"),
+        (
+            ["upload", "{file}", "--connect", "udpout:127.0.0.1:9", "--timeout-s", "0"],
+            "--timeout-s",
+        ),
+        (["upload", "{file}", "--connect", "udpout:127.0.0.1:9", "--retries", "-1"], "--retries"),
+        (
+            ["upload", "{file}", "--connect", "udpout:127.0.0.1:9", "--target-system", "300"],
+            "--target-system",
+        ),
+        (["download", "--connect", "udpout:127.0.0.1:9", "--out", "x.csv"], "--out"),
+        (["mock-autopilot", "--listen", "udpin:127.0.0.1:0", "--home", "1,2"], "--home"),
+        (["mock-autopilot", "--listen", "udpin:127.0.0.1:0", "--reject", "NOPE"], "--reject"),
+        (["mock-autopilot", "--listen", "udpin:127.0.0.1:0", "--loss", "2"], "loss"),
+        (["mock-autopilot", "--listen", "udp:127.0.0.1:5"], "--listen"),
+    ],
+)
+def test_bad_input_exits_2_naming_the_field(
+    argv: list[str], field: str, mission_file: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    args = [a.replace("{file}", str(mission_file)) for a in argv]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert field in err and "Traceback" not in err
+
+
+def test_bad_mission_file_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "bad.waypoints"
+    bad.write_text("not a mission\n")
+    assert main(["upload", str(bad), "--connect", "udpout:127.0.0.1:9"]) == 2
+    assert "FILE" in capsys.readouterr().err
+
+
+def read_line(proc: subprocess.Popen[str], timeout_s: float) -> str:
+    assert proc.stdout is not None
+    with selectors.DefaultSelector() as sel:
+        sel.register(proc.stdout, selectors.EVENT_READ)
+        if not sel.select(timeout_s):
+            raise AssertionError(f"no output within {timeout_s} s")
+    return proc.stdout.readline()
+
+
+def test_mock_autopilot_command_prints_its_address_keeps_state_and_stops_on_sigterm(
+    mission_file: Path, tmp_path: Path
+) -> None:
+    state = tmp_path / "vehicle.waypoints"
+    argv = [*CLI, "mock-autopilot", "--listen", "udpin:127.0.0.1:0", "--profile", "px4"]
+    argv += ["--state", str(state), "--seed", "3"]
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    with subprocess.Popen(
+        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
+    ) as proc:
+        try:
+            line = read_line(proc, 30.0)
+            assert "listening on udpin:127.0.0.1:" in line
+            url = line.split("connect with ")[1].rstrip(")\n")
+            assert main(["upload", str(mission_file), "--connect", url]) == 0
+            assert load_mission_file(state) == mission()
+            assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
+        finally:
+            proc.send_signal(signal.SIGTERM)
+            out, _ = proc.communicate(timeout=10)
+    assert proc.returncode == 0
+    assert "stopped" in out
+
+
+def test_mock_loads_its_state_file_at_start(tmp_path: Path) -> None:
+    state = tmp_path / "vehicle.waypoints"
+    state.write_text(write_waypoints(mission(4)))
+    with MockAutopilot("udpin:127.0.0.1:0", profile="px4", state_path=state) as autopilot:
+        assert autopilot.mission() == mission(4)
+        out = tmp_path / "back.waypoints"
+        assert main(["download", "--connect", autopilot.connect_url, "--out", str(out)]) == 0
+    assert mission_differences(mission(4), load_mission_file(out)) == []

@@ -1,0 +1,163 @@
+"""plan(): statuses, determinism, seeding, progress; small budgets."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gcs_planner.planning.errors import ScenarioError
+from gcs_planner.planning.planner import PlanOptions, PlanResult, PlanStatus, plan
+from gcs_planner.planning.problem import PlanningProblem
+from gcs_planner.planning.seeds import straight_line_seeds
+
+from .scenarios import blocked_problem, problem_from, scenario_data
+
+SMALL = {"particles": 60, "iterations": 40, "nodes": 5}
+
+
+@pytest.fixture(scope="module")
+def problem() -> PlanningProblem:
+    return blocked_problem()
+
+
+@pytest.fixture(scope="module")
+def result(problem: PlanningProblem) -> PlanResult:
+    return plan(problem, PlanOptions(**SMALL))  # type: ignore[arg-type]
+
+
+def test_feasible_plan_and_its_figures(problem: PlanningProblem, result: PlanResult) -> None:
+    assert result.status is PlanStatus.FEASIBLE and result.feasible
+    assert result.algorithm == "ipso" and result.seed == 1
+    assert result.nodes_local.shape == (5, 3)
+    np.testing.assert_allclose(result.path_local[0], problem.start_m)
+    np.testing.assert_allclose(result.path_local[-1], problem.goal_m)
+    steps = np.linalg.norm(np.diff(result.path_local[:, :2], axis=0), axis=1)
+    assert steps.max() <= 0.5 * problem.terrain.cell_x_m + 1e-6
+    assert problem.min_agl_m <= result.min_agl_m <= result.max_agl_m <= problem.max_agl_m
+    assert result.min_threat_clearance_m >= 0.0
+    assert len(result.history) == 40 and result.history[-1] <= result.history[0]
+    assert result.cost is not None and result.cost.violation == 0.0
+    straight_m = float(np.linalg.norm(problem.goal_m - problem.start_m))
+    assert result.path_length_m > straight_m  # the threats force a detour
+    assert result.runtime_s > 0 and result.particles == 60 and result.iterations == 40
+
+
+def test_same_seed_same_plan_bit_for_bit(problem: PlanningProblem, result: PlanResult) -> None:
+    again = plan(problem, PlanOptions(**SMALL))  # type: ignore[arg-type]
+    assert again.history == result.history
+    assert np.array_equal(again.path_local, result.path_local)
+    other = plan(problem, PlanOptions(seed=2, **SMALL))  # type: ignore[arg-type]
+    assert not np.array_equal(other.nodes_local, result.nodes_local)
+
+
+@pytest.mark.parametrize("algorithm", ["pso", "ldwpso", "cpso"])
+def test_every_variant_runs(problem: PlanningProblem, algorithm: str) -> None:
+    outcome = plan(problem, PlanOptions(algorithm=algorithm, particles=30, iterations=10, nodes=4))
+    assert outcome.algorithm == algorithm
+    assert outcome.status in (PlanStatus.FEASIBLE, PlanStatus.INFEASIBLE)
+    assert not outcome.seeded
+
+
+def test_a_wall_of_threats_is_infeasible() -> None:
+    wall = [{"x_m": 1000.0, "y_m": float(y), "radius_m": 150.0} for y in range(0, 2001, 200)]
+    problem = problem_from(
+        scenario_data(
+            threats=wall,
+            start={"x_m": 100.0, "y_m": 1100.0, "agl_m": 50.0},
+            goal={"x_m": 1900.0, "y_m": 1100.0, "agl_m": 50.0},
+        )
+    )
+    outcome = plan(problem, PlanOptions(particles=30, iterations=15, nodes=4))
+    assert outcome.status is PlanStatus.INFEASIBLE and not outcome.feasible
+    assert outcome.min_threat_clearance_m < 0
+    assert any("collision zone" in reason for reason in outcome.reasons)
+    assert outcome.cost is not None and np.isfinite(outcome.cost.total)
+
+
+def test_seeding_option(problem: PlanningProblem) -> None:
+    calls: list[tuple[int, int]] = []
+
+    def source(
+        p: PlanningProblem, n_nodes: int, n_paths: int, rng: np.random.Generator
+    ) -> np.ndarray:
+        calls.append((n_nodes, n_paths))
+        return straight_line_seeds(p, n_nodes, n_paths, rng)
+
+    seeded = plan(problem, PlanOptions(seed_source=source, seed_fraction=0.25, **SMALL))  # type: ignore[arg-type]
+    assert seeded.seeded and calls == [(5, 15)]
+    faithful = plan(problem, PlanOptions(seed_source=source, paper_faithful=True, **SMALL))  # type: ignore[arg-type]
+    assert not faithful.seeded and len(calls) == 1
+    off = plan(problem, PlanOptions(seed_source=source, seeding=False, **SMALL))  # type: ignore[arg-type]
+    assert not off.seeded
+    forced = plan(problem, PlanOptions(algorithm="pso", seed_source=source, seeding=True, **SMALL))  # type: ignore[arg-type]
+    assert forced.seeded
+
+
+def test_a_seed_source_of_the_wrong_shape_is_an_error(problem: PlanningProblem) -> None:
+    def bad(p: PlanningProblem, n_nodes: int, n_paths: int, rng: np.random.Generator) -> np.ndarray:
+        return np.zeros((n_paths, 2))
+
+    with pytest.raises(ValueError, match="seed source"):
+        plan(problem, PlanOptions(seed_source=bad, **SMALL))  # type: ignore[arg-type]
+
+
+def test_straight_line_seeds_layout(problem: PlanningProblem) -> None:
+    seeds = straight_line_seeds(problem, 4, 3, np.random.default_rng(0))
+    assert seeds.shape == (3, 12)
+    nodes = seeds.reshape(3, 4, 3)
+    assert (nodes[..., 2] == 0.5 * (problem.min_agl_m + problem.max_agl_m)).all()
+
+
+def test_bad_options_name_the_option(problem: PlanningProblem) -> None:
+    for options, field in (
+        (PlanOptions(algorithm="gwo"), "options.algorithm"),
+        (PlanOptions(particles=0), "options.particles"),
+        (PlanOptions(seed=-1), "options.seed"),
+        (PlanOptions(swarm={"no_such_parameter": 1}), "options.swarm"),
+    ):
+        with pytest.raises(ScenarioError) as caught:
+            plan(problem, options)
+        assert caught.value.field == field
+
+
+def test_swarm_overrides_reach_the_engine(problem: PlanningProblem) -> None:
+    outcome = plan(problem, PlanOptions(swarm={"w_max": 0.8, "cauchy_mutants": 3}, **SMALL))  # type: ignore[arg-type]
+    assert outcome.parameters["w_max"] == 0.8
+    assert outcome.evaluations == 60 + 40 * (60 + 3)
+
+
+def test_progress_and_cancellation(problem: PlanningProblem) -> None:
+    seen: list[int] = []
+    plan(
+        problem,
+        PlanOptions(particles=20, iterations=6, nodes=3),
+        lambda k, of, best: seen.append(k),
+    )
+    assert seen == [1, 2, 3, 4, 5, 6]
+
+    def cancel(k: int, of: int, best: float) -> None:
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        plan(problem, PlanOptions(particles=20, iterations=6, nodes=3), cancel)
+
+
+def test_invalid_result_from_an_error() -> None:
+    error = ScenarioError("start.agl_m", "outside the band", "invalid_start")
+    outcome = PlanResult.invalid(error, "ipso", 3)
+    assert outcome.status is PlanStatus.INVALID_START and not outcome.feasible
+    assert outcome.reasons == ["start.agl_m: outside the band"]
+    assert outcome.path_local.shape == (0, 3) and outcome.path_length_m == 0.0
+
+
+def test_the_demo_scenario_plans_feasibly_on_the_builtin_dem() -> None:
+    from gcs_planner.planning.defaults import demo_scenario
+    from gcs_planner.terrain_io import load_terrain
+
+    scenario = demo_scenario()
+    problem = PlanningProblem.from_scenario(scenario, load_terrain(scenario.terrain, None))
+    outcome = plan(problem, PlanOptions(particles=100, iterations=40, nodes=10))
+    assert outcome.feasible, outcome.reasons
+    straight_m = float(np.linalg.norm(problem.goal_m[:2] - problem.start_m[:2]))
+    assert outcome.path_length_m > straight_m  # the threats block the straight line
+    assert outcome.min_threat_clearance_m >= 0.0

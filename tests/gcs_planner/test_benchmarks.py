@@ -1,0 +1,156 @@
+"""`gcs-planner bench table2` at tiny budgets: the table, the rows, the figures, bad input."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from gcs_planner.benchmarks.experiment import (
+    FIGURE2,
+    FIGURE3,
+    FIGURE_3D,
+    FIGURE_PRODUCT_3D,
+    TABLE,
+    run_table2,
+)
+from gcs_planner.benchmarks.scenarios import default_scenario_data, load_bench_scenario
+from gcs_planner.benchmarks.table2 import (
+    COLUMNS,
+    PAPER_VARIANTS,
+    VARIANTS,
+    iterations_to_within,
+    run_variant,
+)
+from gcs_planner.cli.main import main
+from gcs_planner.planning.errors import ScenarioError
+from gcs_planner.planning.seeding import problem_bound
+
+REPO = Path(__file__).resolve().parents[2]
+CHRISTMAS = REPO / "bench" / "scenarios" / "christmas.json"
+SHARED_DEM = REPO / ".." / "shared" / "testdata" / "terrain" / "ChrismasTerrain.tif"
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def _scenario(tmp_path: Path, **changes: Any) -> Path:
+    data: dict[str, Any] = {
+        "version": 1,
+        "name": "tiny-bench",
+        "origin": {"lat_deg": 0.0, "lon_deg": 0.0},
+        "terrain": {"synthetic": {"rows": 41, "cols": 41, "cell_size_m": 50.0, "seed": 1}},
+        "start": {"x_m": 200.0, "y_m": 1000.0, "agl_m": 150.0},
+        "goal": {"x_m": 1800.0, "y_m": 1000.0, "agl_m": 150.0},
+        "threats": [{"x_m": 1000.0, "y_m": 1000.0, "radius_m": 250.0, "top_m": None}],
+        "uav": {"diameter_m": 5.0, "danger_margin_m": 30.0, "min_agl_m": 50.0, "max_agl_m": 600.0},
+    }
+    data.update(changes)
+    path = tmp_path / "scenario.json"
+    path.write_text(json.dumps(data), encoding="utf-8")
+    return path
+
+
+def test_iterations_to_within_one_percent() -> None:
+    assert iterations_to_within([200.0, 150.0, 101.0, 100.5, 100.0]) == 3
+    assert iterations_to_within([100.0, 100.0]) == 1
+    assert iterations_to_within([]) == 0
+
+
+def test_variants_are_the_paper_ablation_and_product_rows() -> None:
+    assert [v.algorithm for v in PAPER_VARIANTS] == ["pso", "ldwpso", "cpso", "ipso"]
+    assert all(v.paper_faithful for v in VARIANTS if v.group != "product")
+    ablated = {key for v in VARIANTS if v.group == "ablation" for key in v.swarm}
+    assert ablated == {"chaos_init", "adaptive", "mutation"}
+    product = [v for v in VARIANTS if v.group == "product"]
+    assert len(product) == 1 and not product[0].paper_faithful
+    assert product[0].options(10, 5, 4, 0).uses_seeding()
+    assert not PAPER_VARIANTS[-1].options(10, 5, 4, 0).uses_seeding()
+
+
+def test_run_variant_is_seeded_and_summarised(tmp_path: Path) -> None:
+    bench = load_bench_scenario(_scenario(tmp_path))
+    bound = problem_bound(bench.problem).length_m
+    a = run_variant(bench.problem, PAPER_VARIANTS[0], 2, (12, 4, 4), bound, seed0=5)
+    b = run_variant(bench.problem, PAPER_VARIANTS[0], 2, (12, 4, 4), bound, seed0=5)
+    assert [r.seed for r in a.runs] == [5, 6]
+    assert [r.fitness for r in a.runs] == [r.fitness for r in b.runs]
+    assert a.best_fitness == min(r.fitness for r in a.runs) <= a.mean_fitness
+    assert len(a.mean_history()) == 4
+    ratios = [r.length_m / bound for r in a.runs if r.feasible]
+    assert math.isnan(a.median_bound_ratio) if not ratios else a.median_bound_ratio >= 1.0
+
+
+def test_table2_writes_table_and_figures(tmp_path: Path) -> None:
+    bench = load_bench_scenario(_scenario(tmp_path))
+    report = run_table2(bench, tmp_path / "out", runs=2, budget=(12, 4, 4))
+    header = "| " + " | ".join(COLUMNS) + " |"
+    assert report.markdown.count(header) == 3  # paper, ablation, product tables
+    for variant in VARIANTS:
+        assert f"| {variant.name} |" in report.markdown
+    for name in (TABLE, FIGURE2, FIGURE3, FIGURE_3D, FIGURE_PRODUCT_3D):
+        assert (tmp_path / "out" / name).is_file()
+    for name in (FIGURE2, FIGURE3, FIGURE_3D, FIGURE_PRODUCT_3D):
+        assert (tmp_path / "out" / name).read_bytes()[:8] == PNG_MAGIC
+    assert report.bound_m > 1600.0  # the threat sits on the straight line
+    product = report.summaries[-1]
+    assert product.variant.group == "product" and all(r.feasible for r in product.runs)
+
+
+def test_cli_table2_without_ablation(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "cli"
+    argv = ["bench", "table2", "--runs", "1", "--particles", "10", "--iterations", "3"]
+    argv += ["--nodes", "3", "--scenario", str(_scenario(tmp_path)), "--out", str(out)]
+    assert main([*argv, "--no-ablation", "--quiet"]) == 0
+    text = capsys.readouterr().out
+    assert "| pso |" in text and "without Cauchy" not in text
+    assert "| ipso (product default) |" in text
+    assert (out / TABLE).read_text(encoding="utf-8").strip() in text
+
+
+@pytest.mark.parametrize(
+    ("extra", "needle"),
+    [
+        (["--runs", "0"], "--runs"),
+        (["--particles", "-3"], "--particles"),
+        (["--scenario", "/no/such/file.json"], "--scenario"),
+    ],
+)
+def test_cli_bad_numbers_and_files_exit_2(
+    extra: list[str], needle: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["bench", "table2", *extra]) == 2
+    assert needle in capsys.readouterr().err
+
+
+def test_cli_invalid_scenario_names_the_field(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bad = _scenario(tmp_path, start={"x_m": 1000.0, "y_m": 1000.0, "agl_m": 150.0})
+    assert main(["bench", "table2", "--scenario", str(bad), "--runs", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "start" in err and "Traceback" not in err
+
+
+def test_builtin_default_scenario_is_valid_and_blocked() -> None:
+    bench = load_bench_scenario(None)
+    assert bench.source == "builtin:jacksboro"
+    assert bench.problem.n_threats == len(default_scenario_data()["threats"])
+    straight = math.dist(bench.problem.start_m[:2], bench.problem.goal_m[:2])
+    assert problem_bound(bench.problem).length_m > straight
+
+
+def test_bench_christmas_scenario_loads_from_shared() -> None:
+    if not SHARED_DEM.is_file():
+        pytest.skip("../shared/testdata is not available")
+    bench = load_bench_scenario(CHRISTMAS)
+    assert (bench.terrain.rows, bench.terrain.cols) == (879, 1045)
+    assert bench.problem.n_threats == 6
+    straight = math.dist(bench.problem.start_m[:2], bench.problem.goal_m[:2])
+    assert problem_bound(bench.problem).length_m > straight
+
+
+def test_missing_scenario_file_is_a_scenario_error(tmp_path: Path) -> None:
+    with pytest.raises(ScenarioError, match="scenario"):
+        load_bench_scenario(tmp_path / "absent.json")
