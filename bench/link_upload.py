@@ -135,6 +135,10 @@ def run_ours(relay: LossyRelay, items: list[MissionItem], held: Callable[[], Any
     except MissionLinkError:
         return Run(False, None)
     got, at = held()
+    deadline = time.monotonic() + 2.0  # MAVSDK reports the mission just after its ACK
+    while not matches(items, got) and time.monotonic() < deadline:
+        time.sleep(0.02)
+        got, at = held()
     ok = result.verified and matches(items, got)
     count_s = relay.first_count_s or started
     return Run(ok, (at - count_s) if at is not None else None, total_s)
@@ -213,7 +217,11 @@ def main() -> int:
     started = time.monotonic()
     with tempfile.TemporaryDirectory() as tmp, ThreadPoolExecutor(args.workers) as pool:
         futures = {job: pool.submit(one_run, *job, Path(tmp)) for job in jobs}
-        results = {job: future.result() for job, future in futures.items()}
+        results = {}
+        for done, (job, future) in enumerate(futures.items(), start=1):
+            results[job] = future.result()
+            elapsed_s = time.monotonic() - started
+            print(f"[{elapsed_s:6.0f} s] {done}/{len(jobs)} {job[:4]}", file=sys.stderr, flush=True)
     elapsed_s = time.monotonic() - started
     print(f"Machine: {platform.platform()}, {platform.processor() or platform.machine()}, "
           f"Python {platform.python_version()}; {len(jobs)} runs in {elapsed_s:.0f} s, "
@@ -234,9 +242,10 @@ def main() -> int:
                     for (p, s, l_, u, _), r in results.items()
                     if (p, s, l_, u) == (peer, size, loss, "mavproxy")
                 ]
+                ours_total = median([r.total_s for r in ours if r.ok])
                 print(
                     f"| {peer} | {size} | {loss:.0%} | {sum(r.ok for r in ours)}/{len(ours)} "
-                    f"| {median([r.upload_s for r in ours])} | {median([r.total_s for r in ours if r.ok])} "
+                    f"| {median([r.upload_s for r in ours])} | {ours_total} "
                     f"| {sum(r.ok for r in mpx)}/{len(mpx)} | {median([r.upload_s for r in mpx])} |"
                 )
     return 0

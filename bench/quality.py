@@ -9,21 +9,27 @@ nodes than the AGL band is wide), and a synthetic Gaussian-peaks terrain) the bo
 is the exact shortest horizontal start-goal path outside every collision disc
 (`gcs_planner.planning.seeding.problem_bound`): no feasible path is shorter. Each run's ratio is
 the 3-D length of the flown (smoothed, verified) path over that bound. Runs: the product's
-default ipso with 20 and 10 nodes, and the paper-faithful pso, ldwpso, cpso and ipso (20 nodes),
-all at N = 500, T = 200. Target for the product's default: every run feasible, median ratio
-<= 1.03. Prints markdown tables.
+default ipso with 20 and 10 nodes, the product's ipso with its seeding off, and the
+paper-faithful pso, ldwpso, cpso and ipso (20 nodes), all at N = 500, T = 200, and, as a diagnostic,
+the product's ipso with the optimiser's conservative terrain envelope replaced by the exact
+clearance check. Target for the product's default: every run feasible, median ratio <= 1.03.
+Prints markdown tables.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import statistics
 from pathlib import Path
 from typing import Any
+from unittest import mock
 
 from gcs_planner.benchmarks.scenarios import BenchScenario, load_bench_scenario
-from gcs_planner.planning.planner import PlanOptions, plan
+from gcs_planner.planning import planner as planner_module
+from gcs_planner.planning.cost import PathCost
+from gcs_planner.planning.planner import PlanOptions, PlanResult, plan
 from gcs_planner.planning.problem import PlanningProblem
 from gcs_planner.planning.scenario import parse_scenario
 from gcs_planner.planning.seeding import problem_bound
@@ -67,14 +73,41 @@ def scenarios() -> list[BenchScenario]:
     return found
 
 
-CONFIGS = (
-    ("ipso (product default), 20 nodes", "ipso", False, 20, "product"),
-    ("ipso (product default), 10 nodes", "ipso", False, 10, "product"),
-    ("pso (paper-faithful)", "pso", True, 20, "paper"),
-    ("ldwpso (paper-faithful)", "ldwpso", True, 20, "paper"),
-    ("cpso (paper-faithful)", "cpso", True, 20, "paper"),
-    ("ipso (paper-faithful)", "ipso", True, 20, "paper"),
+CONFIGS = (  # name, algorithm, paper_faithful, nodes, group, seeding (None: default)
+    ("ipso (product default), 20 nodes", "ipso", False, 20, "product", None),
+    ("ipso (product default), 10 nodes", "ipso", False, 10, "product", None),
+    ("ipso (product, seeding off), 20 nodes", "ipso", False, 20, "paper", False),
+    ("pso (paper-faithful)", "pso", True, 20, "paper", None),
+    ("ldwpso (paper-faithful)", "ldwpso", True, 20, "paper", None),
+    ("cpso (paper-faithful)", "cpso", True, 20, "paper", None),
+    ("ipso (paper-faithful)", "ipso", True, 20, "paper", None),
+    (
+        "diagnostic: product ipso, exact clearance in the cost, 20 nodes",
+        "ipso",
+        False,
+        20,
+        "exact",
+        None,
+    ),
+    (
+        "diagnostic: product ipso, exact clearance in the cost, 10 nodes",
+        "ipso",
+        False,
+        10,
+        "exact",
+        None,
+    ),
 )
+
+
+def run(problem: PlanningProblem, options: PlanOptions, group: str) -> PlanResult:
+    """plan(); the "exact" group swaps the optimiser's envelope clearance check for the exact
+    bilinear one (a diagnostic of the envelope's false positives, not a product setting)."""
+    if group != "exact":
+        return plan(problem, options)
+    exact = functools.partial(PathCost, clearance="exact")
+    with mock.patch.object(planner_module, "PathCost", exact):
+        return plan(problem, options)
 
 
 def main() -> None:
@@ -94,13 +127,14 @@ def main() -> None:
         "median s",
     ]
     rows: list[list[str]] = []
+    failures: list[str] = []
     for bench in scenarios():
         problem = bench.problem
         bound = problem_bound(problem).length_m
         straight = math.dist(problem.start_m[:2], problem.goal_m[:2])
         label = f"{bench.scenario.name} (bound {bound:.0f} m, straight {straight:.0f} m)"
-        for name, algorithm, paper_faithful, nodes, group in CONFIGS:
-            count = args.seeds if group == "product" else args.paper_seeds
+        for name, algorithm, paper_faithful, nodes, group, seeding in CONFIGS:
+            count = args.seeds if group != "paper" else args.paper_seeds
             if count < 1:
                 continue
             ratios, feasible, walls = [], 0, []
@@ -112,12 +146,16 @@ def main() -> None:
                     nodes=nodes,
                     seed=seed,
                     paper_faithful=paper_faithful,
+                    seeding=seeding,
                 )
-                result = plan(problem, options)
+                result = run(problem, options, group)
                 walls.append(result.runtime_s)
                 feasible += result.feasible
                 if result.feasible:
                     ratios.append(result.path_length_m / bound)
+                elif group == "product":
+                    reason = "; ".join(result.reasons[:2])
+                    failures.append(f"- {bench.scenario.name}, {name}, seed {seed}: {reason}")
             median = f"{statistics.median(ratios):.4f}" if ratios else "n/a"
             spread = f"{min(ratios):.4f} .. {max(ratios):.4f}" if ratios else "n/a"
             rows.append(
@@ -135,6 +173,9 @@ def main() -> None:
     lines += ["| " + " | ".join(row) + " |" for row in rows]
     print("\n".join(lines))
     print("\nRatios over feasible runs only; infeasible runs have no valid length.")
+    if failures:
+        print("\nInfeasible runs of the product's default, with the verifier's reasons:\n")
+        print("\n".join(failures))
 
 
 if __name__ == "__main__":

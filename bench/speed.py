@@ -11,6 +11,7 @@ Scenario: bench/scenarios/christmas.json (the real 5 m Christmas Island DEM from
    swarm engine's plain `pso` at the same budget, and the time ratios.
 3. Growth of the product ipso's time with N, T, nodes, threats and DEM size (the DEM resampled to
    several cell sizes over the same area; the time must not grow with the number of cells).
+4. Time of the visibility bound and of the seeding with up to 100 random threats.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ from gcs_planner.planning.cost import PathCost
 from gcs_planner.planning.planner import PlanOptions, plan
 from gcs_planner.planning.problem import PlanningProblem
 from gcs_planner.planning.scenario import Scenario, Threat
+from gcs_planner.planning.seeding import coarse_seed_positions, problem_bound
 from gcs_planner.planning.swarm import ALGORITHMS, SwarmSettings, run_swarm
 from gcs_planner.planning.terrain import Terrain
 
@@ -191,6 +193,15 @@ def main() -> None:
     print()
 
     ours_s = figures["ipso (product default)"]["median_s"]
+    count = round(product.seed_fraction * particles)
+    seed_s, _ = time_call(
+        lambda: float(len(coarse_seed_positions(problem, nodes, count, np.random.default_rng(0)))),
+        args.runs,
+    )
+    print(
+        f"coarse-search seeding ({count} paths, inside the product ipso's plan()): "
+        f"median {seed_s * 1000:.1f} ms = {seed_s / ours_s:.1%} of its wall time\n"
+    )
     runs = max(1, min(args.runs, 3))
     py_s, py_cost = time_call(lambda: pyswarms_run(problem, budget, 0), runs)
     eng_s, eng_cost = time_call(lambda: engine_run(problem, budget, 0), runs)
@@ -252,6 +263,37 @@ def main() -> None:
             growth,
         )
     )
+    print()
+    print(visibility_table(scenario, terrain, args.runs))
+
+
+def random_threats(scenario: Scenario, count: int, seed: int = 0) -> list[Threat]:
+    """`count` random threats (60-150 m) over the Christmas grid, clear of the start and goal."""
+    rng = np.random.default_rng(seed)
+    threats: list[Threat] = []
+    while len(threats) < count:
+        x, y = rng.uniform(200.0, 5000.0), rng.uniform(200.0, 4200.0)
+        r = rng.uniform(60.0, 150.0)
+        ends = ((scenario.start.x_m, scenario.start.y_m), (scenario.goal.x_m, scenario.goal.y_m))
+        if all(np.hypot(x - ex, y - ey) > r + 100.0 for ex, ey in ends):
+            threats.append(Threat(x_m=x, y_m=y, radius_m=r))
+    return threats
+
+
+def visibility_table(scenario: Scenario, terrain: Terrain, runs: int) -> str:
+    """Time of the exact visibility bound and of the coarse-search seeding (50 paths, 20 nodes)
+    against the number of threats, up to the service's default limit of 100."""
+    rows = []
+    for count in (6, 25, 50, 100):
+        update = {"threats": random_threats(scenario, count)}
+        prob = PlanningProblem.from_scenario(scenario.model_copy(update=update), terrain)
+        bound_s, _ = time_call(lambda p=prob: problem_bound(p).length_m, runs)
+        seed_s, _ = time_call(
+            lambda p=prob: float(coarse_seed_positions(p, 20, 50, np.random.default_rng(0)).size),
+            runs,
+        )
+        rows.append([str(count), f"{bound_s * 1000:.1f}", f"{seed_s * 1000:.1f}"])
+    return table(["random threats", "visibility bound ms", "seeding (50 paths) ms"], rows)
 
 
 if __name__ == "__main__":

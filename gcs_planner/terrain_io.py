@@ -6,12 +6,14 @@ The product never reads `../shared`: the builtin terrain comes from matplotlib's
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
+import logging
 import math
 import re
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -68,15 +70,34 @@ def _make(grid: NDArray[np.float64], cells: tuple[float, float] | None, field: s
     return Terrain(grid, cells[0], cells[1])
 
 
+class _NotTagParsing(logging.Filter):
+    """Drops tifffile's notes about tags it cannot parse (GDAL_NODATA that does not fit the
+    sample type: the value is read from the raw tag instead)."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return "tag raised" not in record.getMessage()
+
+
+@contextlib.contextmanager
+def _quiet_tifffile() -> Iterator[None]:
+    tiff_logger = logging.getLogger("tifffile")
+    note_filter = _NotTagParsing()
+    tiff_logger.addFilter(note_filter)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            yield
+    finally:
+        tiff_logger.removeFilter(note_filter)
+
+
 def _read_tiff(data: bytes, override: tuple[float, float] | None) -> Terrain:
     import tifffile
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # tifffile warns about GDAL_NODATA it cannot cast
-        with tifffile.TiffFile(io.BytesIO(data)) as tif:
-            page = tif.pages[0]
-            grid = np.asarray(page.asarray(), dtype=np.float64)
-            tags = {tag.name: tag.value for tag in page.tags.values()}  # type: ignore[union-attr]
+    with _quiet_tifffile(), tifffile.TiffFile(io.BytesIO(data)) as tif:
+        page = tif.pages[0]
+        grid = np.asarray(page.asarray(), dtype=np.float64)
+        tags = {tag.name: tag.value for tag in page.tags.values()}  # type: ignore[union-attr]
     grid = np.squeeze(grid)
     nodata = tags.get("GDAL_NODATA")
     if nodata is not None:

@@ -74,6 +74,7 @@ class Progress(BaseModel):
 
 class PlanSummary(BaseModel):
     id: str
+    name: str = Field(description="the scenario's name")
     status: PlanStatus
     created_at: str
     updated_at: str

@@ -6,6 +6,7 @@ from __future__ import annotations
 import logging
 import threading
 from dataclasses import dataclass, field
+from typing import Any
 
 from gcs_planner.core.config import Settings, VehicleConfig
 from gcs_planner.jobs.events import EventHub
@@ -14,7 +15,7 @@ from gcs_planner.jobs.pool import PlanPool
 from gcs_planner.jobs.uploads import UploadRunner
 from gcs_planner.jobs.worker import JobFn
 from gcs_planner.storage.db import Database
-from gcs_planner.storage.plans import PlanRecord, PlanRepository
+from gcs_planner.storage.plans import PlanRepository
 from gcs_planner.storage.terrains import TerrainRepository
 from gcs_planner.storage.uploads import UploadRepository
 
@@ -60,7 +61,7 @@ class Service:
         failed_uploads = self.uploads.recover_after_restart()
         self.pool.start()
         for record in requeue:
-            self.submit(record)
+            self.submit(record.id, record.request)
         if requeue or failed_uploads:
             LOG.info("restart: %d plans re-queued, %d uploads failed", len(requeue), failed_uploads)
 
@@ -68,11 +69,12 @@ class Service:
         self.pool.stop()
         self.uploader.stop()
 
-    def submit(self, record: PlanRecord) -> None:
+    def submit(self, plan_id: str, request: dict[str, Any]) -> None:
+        """Queue a stored plan on the worker pool."""
         payload = build_payload(
-            record.request,
+            request,
             self.settings.database_path,
             max_cells=self.settings.max_grid_cells,
             max_threats=self.settings.max_threats,
         )
-        self.pool.submit(record.id, payload)
+        self.pool.submit(plan_id, payload)

@@ -1,17 +1,20 @@
 """`run_table2`: the whole Table 2 experiment on one scenario, written to a folder.
 
 Writes `table2.md` (the tables, the scenario, the budget) and the figures `figure2_convergence.png`,
-`figure3_top_view.png`, `figure_ipso_3d.png` (paper-faithful IPSO) and, with the product row,
-`figure_product_ipso_3d.png` into `out_dir`, and returns the markdown.
+`figure3_top_view.png`, `figure_ipso_3d.png` (paper-faithful IPSO), with the product rows
+`figure_product_ipso_3d.png`, with the ablation `figure2_ablation.png`, and every run's figures
+in `table2_runs.json` into `out_dir`, and returns the markdown.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import platform
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from gcs_planner.benchmarks.figures import convergence_figure, top_view_figure, view_3d_figure
 from gcs_planner.benchmarks.scenarios import BenchScenario
@@ -31,7 +34,9 @@ FIGURE2 = "figure2_convergence.png"
 FIGURE3 = "figure3_top_view.png"
 FIGURE_3D = "figure_ipso_3d.png"
 FIGURE_PRODUCT_3D = "figure_product_ipso_3d.png"
+FIGURE2_ABLATION = "figure2_ablation.png"
 TABLE = "table2.md"
+RUNS_JSON = "table2_runs.json"
 
 
 @dataclass
@@ -66,19 +71,52 @@ def run_table2(
     ]
     paper = [s for s in summaries if s.variant.group == "paper"]
     files = [
-        convergence_figure(paper, out_dir / FIGURE2),
+        convergence_figure(
+            paper + [s for s in summaries if s.variant == PRODUCT_VARIANTS[0]],
+            out_dir / FIGURE2,
+        ),
         top_view_figure(problem, paper, out_dir / FIGURE3, bound),
         view_3d_figure(problem, paper[-1], out_dir / FIGURE_3D),
     ]
     files += [
         view_3d_figure(problem, s, out_dir / FIGURE_PRODUCT_3D)
         for s in summaries
-        if s.variant.group == "product"
+        if s.variant == PRODUCT_VARIANTS[0]
     ]
+    ablated = [s for s in summaries if s.variant.group == "ablation"]
+    if ablated:
+        files.append(convergence_figure([paper[-1], *ablated], out_dir / FIGURE2_ABLATION))
     markdown = _document(bench, summaries, bound.length_m, runs, budget, seed0)
     table = out_dir / TABLE
     table.write_text(markdown + "\n", encoding="utf-8")
-    return Table2Report(markdown, bound.length_m, summaries, [table, *files])
+    records = out_dir / RUNS_JSON
+    records.write_text(json.dumps(_records(summaries, bound.length_m), indent=1), encoding="utf-8")
+    return Table2Report(markdown, bound.length_m, summaries, [table, records, *files])
+
+
+def _records(summaries: Sequence[VariantSummary], bound_m: float) -> dict[str, Any]:
+    """Every run's figures (the history is left out), for re-analysis."""
+    return {
+        "bound_m": bound_m,
+        "variants": [
+            {
+                "name": s.variant.name,
+                "group": s.variant.group,
+                "runs": [
+                    {
+                        "seed": r.seed,
+                        "runtime_s": r.runtime_s,
+                        "fitness": r.fitness,
+                        "feasible": r.feasible,
+                        "iterations_to_1pct": r.iterations_to_1pct,
+                        "length_m": r.length_m,
+                    }
+                    for r in s.runs
+                ],
+            }
+            for s in summaries
+        ],
+    }
 
 
 def _document(
@@ -105,7 +143,7 @@ def _document(
     for group, title in (
         ("paper", "Paper-faithful variants"),
         ("ablation", "Ablation (paper-faithful IPSO minus one improvement)"),
-        ("product", "The product's default ipso (with coarse-search seeding)"),
+        ("product", "The product's ipso: default (coarse-search seeding) and seeding off"),
     ):
         rows = [s for s in summaries if s.variant.group == group]
         if rows:

@@ -21,12 +21,20 @@ _COLOURS = ("tab:red", "tab:orange", "tab:green", "tab:blue", "tab:purple", "tab
 
 
 def convergence_figure(summaries: Sequence[VariantSummary], out: Path) -> Path:
-    """Best fitness against iteration, mean over the runs of each variant (log scale)."""
+    """Best fitness against iteration, mean over the runs of each variant (log scale); variants
+    outside the paper's four are dashed."""
     fig = Figure(figsize=(7.0, 4.5))
     ax = fig.add_subplot()
     for colour, summary in zip(_COLOURS, summaries, strict=False):
         history = summary.mean_history()
-        ax.plot(range(1, len(history) + 1), history, color=colour, label=summary.variant.name)
+        style = "-" if summary.variant.group == "paper" else "--"
+        ax.plot(
+            range(1, len(history) + 1),
+            history,
+            style,
+            color=colour,
+            label=summary.variant.name,
+        )
     ax.set_yscale("log")
     ax.set_xlabel("iteration")
     ax.set_ylabel("best fitness (mean over runs)")
@@ -98,39 +106,48 @@ def top_view_figure(
 def view_3d_figure(problem: PlanningProblem, summary: VariantSummary, out: Path) -> Path:
     """3-D view of the variant's best path over the terrain surface (Figures 4-5)."""
     terrain = problem.terrain
-    step_r = max(1, terrain.rows // 120)
-    step_c = max(1, terrain.cols // 120)
-    grid = terrain.elevation_m[::step_r, ::step_c]
-    rows = np.arange(0, terrain.rows, step_r)
-    cols = np.arange(0, terrain.cols, step_c)
-    x, y = np.meshgrid(cols * terrain.cell_x_m, (terrain.rows - 1 - rows) * terrain.cell_y_m)
+    path = summary.best_result.path_local
+    # the terrain around the path (its bounding box + 20 %), at most ~120 x 120 facets
+    xy = path[:, :2] if path.shape[0] >= 2 else np.vstack([problem.start_m[:2], problem.goal_m[:2]])
+    pad = 0.2 * np.ptp(xy, axis=0) + 2.0 * np.array([terrain.cell_x_m, terrain.cell_y_m])
+    c0, c1 = (xy[:, 0].min() - pad[0], xy[:, 0].max() + pad[0]) / np.array(terrain.cell_x_m)
+    r_lo = (xy[:, 1].min() - pad[1]) / terrain.cell_y_m
+    r_hi = (xy[:, 1].max() + pad[1]) / terrain.cell_y_m
+    cols = np.arange(max(0, int(c0)), min(terrain.cols, int(c1) + 2))
+    south = np.arange(max(0, int(r_lo)), min(terrain.rows, int(r_hi) + 2))
+    cols = cols[:: max(1, len(cols) // 120)]
+    south = south[:: max(1, len(south) // 120)]
+    grid = terrain.elevation_m[np.ix_(terrain.rows - 1 - south, cols)]
+    x, y = np.meshgrid(cols * terrain.cell_x_m, south * terrain.cell_y_m)
     fig = Figure(figsize=(8.0, 6.0))
     ax = fig.add_subplot(projection="3d")
-    ax.plot_surface(x, y, grid, cmap="terrain", alpha=0.6, linewidth=0)
-    path = summary.best_result.path_local
+    ax.plot_surface(x, y, grid, cmap="terrain", alpha=0.45, linewidth=0)
     if path.shape[0] >= 2:
         ax.plot(
             path[:, 0],
             path[:, 1],
             path[:, 2],
-            color="tab:blue",
-            linewidth=2.0,
+            color="red",
+            linewidth=2.5,
+            zorder=10,
             label=f"{summary.variant.name}: {summary.best_result.path_length_m:.0f} m",
         )
-    top = float(terrain.max_m + problem.max_agl_m)
+    top, bottom = float(grid.max() + problem.max_agl_m), float(grid.min())
     theta = np.linspace(0.0, 2 * math.pi, 48)
     for k in range(problem.n_threats):
         r = float(problem.collision_radius_m[k])
         cx, cy = float(problem.threat_x_m[k]), float(problem.threat_y_m[k])
         ring_x, ring_y = cx + r * np.cos(theta), cy + r * np.sin(theta)
         height = min(top, float(problem.threat_top_m[k]))
-        for z in (float(terrain.min_m), height):
+        if not (x.min() - r <= cx <= x.max() + r and y.min() - r <= cy <= y.max() + r):
+            continue
+        for z in (bottom, height):
             ax.plot(ring_x, ring_y, np.full_like(theta, z), color="black", linewidth=0.6)
         for i in range(0, theta.size, 12):
             ax.plot(
                 [ring_x[i]] * 2,
                 [ring_y[i]] * 2,
-                [float(terrain.min_m), height],
+                [bottom, height],
                 color="black",
                 linewidth=0.4,
             )

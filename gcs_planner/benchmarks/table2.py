@@ -3,7 +3,8 @@
 Variants (`VARIANTS`): the four paper-faithful algorithms (`pso`, `ldwpso`, `cpso`, `ipso` with
 `paper_faithful=True`: no product extras), the ablation (paper-faithful IPSO without chaos
 initialisation, without the adaptive parameters, without Cauchy mutation) and the product's
-default `ipso` (with its coarse-search seeding). Run r of every variant uses seed `seed0 + r`.
+default `ipso` (with its coarse-search seeding), also with the seeding turned off. Run r of
+every variant uses seed `seed0 + r`.
 
 Columns: mean running time (s, `PlanResult.runtime_s`), variance of the final fitness (sample
 variance, ddof = 1), best and mean final fitness (the optimised cost F incl. any penalty),
@@ -32,6 +33,7 @@ class Variant:
     algorithm: str
     paper_faithful: bool = True
     swarm: dict[str, Any] = field(default_factory=dict)
+    seeding: bool | None = None  # None: the planner's default for the algorithm
 
     def options(self, particles: int, iterations: int, nodes: int, seed: int) -> PlanOptions:
         return PlanOptions(
@@ -41,6 +43,7 @@ class Variant:
             nodes=nodes,
             seed=seed,
             paper_faithful=self.paper_faithful,
+            seeding=self.seeding,
             swarm=dict(self.swarm),
         )
 
@@ -56,7 +59,10 @@ ABLATION_VARIANTS = (
     Variant("ipso without adaptive w, c1, c2", "ablation", "ipso", swarm={"adaptive": False}),
     Variant("ipso without Cauchy mutation", "ablation", "ipso", swarm={"mutation": False}),
 )
-PRODUCT_VARIANTS = (Variant("ipso (product default)", "product", "ipso", paper_faithful=False),)
+PRODUCT_VARIANTS = (
+    Variant("ipso (product default)", "product", "ipso", paper_faithful=False),
+    Variant("ipso (product, seeding off)", "product", "ipso", paper_faithful=False, seeding=False),
+)
 VARIANTS = PAPER_VARIANTS + ABLATION_VARIANTS + PRODUCT_VARIANTS
 
 

@@ -35,7 +35,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     table2.add_argument("--seed0", type=int, default=0, help="seed of the first run (0)")
     table2.add_argument("--no-ablation", action="store_true", help="skip the ablation rows")
     table2.add_argument(
-        "--no-product", action="store_true", help="skip the product's default ipso row"
+        "--no-product", action="store_true", help="skip the product's ipso rows"
     )
     table2.add_argument("--quiet", action="store_true", help="no progress on stderr")
     table2.set_defaults(handler=run)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 from typing import TextIO
@@ -95,9 +96,11 @@ def summary(scenario: Scenario, result: PlanResult) -> str:
         )
     lines.append(f"path       {result.path_local.shape[0]} points, {result.path_length_m:,.1f} m")
     lines.append(f"AGL        {result.min_agl_m:.1f} .. {result.max_agl_m:.1f} m")
-    lines.append(
-        f"clearance  {result.min_threat_clearance_m:.1f} m from the nearest collision zone"
-    )
+    clearance_m = result.min_threat_clearance_m
+    if math.isinf(clearance_m):
+        lines.append("clearance  no threat in the way")
+    else:
+        lines.append(f"clearance  {clearance_m:.1f} m from the nearest collision zone")
     lines.extend(f"reason     {reason}" for reason in result.reasons)
     return "\n".join(lines)
 

@@ -7,6 +7,7 @@ The API token is read from the environment only (`GCS_PLANNER_API_TOKEN`), never
 from __future__ import annotations
 
 import argparse
+import sqlite3
 from pathlib import Path
 from typing import Any
 
@@ -14,8 +15,10 @@ from pydantic import ValidationError
 
 from gcs_planner.cli.errors import EXIT_OK, BadInputError
 from gcs_planner.core.config import Settings, VehicleConfig, parse_vehicle_option
+from gcs_planner.storage.db import Database
 
 LOG_LEVELS = ("critical", "error", "warning", "info", "debug")
+GRACEFUL_SHUTDOWN_S = 5
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -67,13 +70,28 @@ def settings_from_args(args: argparse.Namespace) -> Settings:
     return settings
 
 
+def check_database(path: Path) -> None:
+    """Open (or create) the database now, so a bad path is a message, not a startup traceback."""
+    try:
+        Database(path).create_schema()
+    except (OSError, sqlite3.Error) as exc:
+        raise BadInputError(f"database {path}: {exc}") from None
+
+
 def run(args: argparse.Namespace) -> int:
     import uvicorn
 
     from gcs_planner.api.main import create_app
 
     settings = settings_from_args(args)
+    check_database(settings.database_path)
     app = create_app(settings)
     print(f"gcs-planner: serving on http://{args.host}:{args.port} (db {settings.database_path})")
-    uvicorn.run(app, host=args.host, port=args.port, log_level=args.log_level)
+    uvicorn.run(
+        app,
+        host=args.host,
+        port=args.port,
+        log_level=args.log_level,
+        timeout_graceful_shutdown=GRACEFUL_SHUTDOWN_S,  # open event streams must not block a stop
+    )
     return EXIT_OK

@@ -7,6 +7,7 @@ which reads it back; the outcome (ACK code or timeout, read-back comparison) goe
 from __future__ import annotations
 
 import logging
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
@@ -27,10 +28,18 @@ LOG = logging.getLogger(__name__)
 
 
 class UploadRunner:
+    """Runs uploads in threads, one at a time per vehicle (a vehicle takes one transfer at once)."""
+
     def __init__(self, uploads: UploadRepository, threads: int, timeout_s: float) -> None:
         self.uploads = uploads
         self.timeout_s = timeout_s
         self._executor = ThreadPoolExecutor(max_workers=threads, thread_name_prefix="upload")
+        self._locks_guard = threading.Lock()
+        self._vehicle_locks: dict[str, threading.Lock] = {}
+
+    def _vehicle_lock(self, name: str) -> threading.Lock:
+        with self._locks_guard:
+            return self._vehicle_locks.setdefault(name, threading.Lock())
 
     def submit(self, upload_id: str, vehicle: VehicleConfig, waypoints_text: str) -> None:
         self._executor.submit(self._run, upload_id, vehicle, waypoints_text)
@@ -39,14 +48,15 @@ class UploadRunner:
         self._executor.shutdown(wait=True, cancel_futures=True)
 
     def _run(self, upload_id: str, vehicle: VehicleConfig, waypoints_text: str) -> None:
-        if not self.uploads.mark_running(upload_id):
-            return
-        try:
-            outcome = upload_mission(vehicle, waypoints_text, self.timeout_s)
-        except Exception as exc:
-            LOG.exception("upload %s failed unexpectedly", upload_id)
-            outcome = UploadOutcome(verified=False, error=f"{type(exc).__name__}: {exc}")
-        self.uploads.finish(upload_id, outcome)
+        with self._vehicle_lock(vehicle.name):
+            if not self.uploads.mark_running(upload_id):
+                return
+            try:
+                outcome = upload_mission(vehicle, waypoints_text, self.timeout_s)
+            except Exception as exc:  # an upload must end with a status, whatever went wrong
+                LOG.exception("upload %s failed unexpectedly", upload_id)
+                outcome = UploadOutcome(verified=False, error=f"{type(exc).__name__}: {exc}")
+            self.uploads.finish(upload_id, outcome)
 
 
 def upload_mission(vehicle: VehicleConfig, waypoints_text: str, timeout_s: float) -> UploadOutcome:

@@ -38,12 +38,13 @@ from numpy.typing import NDArray
 from gcs_planner.planning.envelope import TerrainEnvelope
 from gcs_planner.planning.problem import PlanningProblem
 from gcs_planner.planning.terrain import bilinear
+from gcs_planner.planning.threat_cost import Segments, ThreatArrays, threat_terms
 
 FloatArray = NDArray[np.float64]
 WorkArray = NDArray[Any]  # float32 or float64, the working precision
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: identity, not value, equality
 class CostBreakdown:
     """Per-path terms, each of shape (P,) float64."""
 
@@ -83,18 +84,23 @@ def order_along_track(problem: PlanningProblem, nodes: WorkArray) -> WorkArray:
     norm = float(np.hypot(*direction))
     ux, uy = (direction / norm) if norm > 0 else (1.0, 0.0)
     along = nodes[..., 0] * nodes.dtype.type(ux) + nodes[..., 1] * nodes.dtype.type(uy)
+    count, n_nodes = along.shape
     order = np.argsort(along, axis=1, kind="stable")
-    result: WorkArray = np.take_along_axis(nodes, order[..., None], axis=1)
+    order += (np.arange(count) * n_nodes)[:, None]
+    flat = nodes.reshape(count * n_nodes, -1)
+    result: WorkArray = flat.take(order.ravel(), axis=0).reshape(nodes.shape)
     return result
 
 
 def auto_samples_per_segment(problem: PlanningProblem, n_nodes: int) -> int:
     """Interior clearance samples per segment during optimisation: about one every 4 cells of
-    the expected segment length, between 3 and 6."""
+    the expected segment length, 3 or 4 (the multi-level envelope covers the gaps between
+    samples, so more samples buy little: measured on the Christmas Island and Jacksboro
+    scenarios, 4 samples plan as well as 8 and about 10 % faster)."""
     straight_m = float(np.hypot(*(problem.goal_m[:2] - problem.start_m[:2])))
     segment_m = 1.3 * straight_m / (n_nodes + 1)
     cell_m = min(problem.terrain.cell_x_m, problem.terrain.cell_y_m)
-    return int(np.clip(math.ceil(segment_m / (4.0 * cell_m)), 3, 6))
+    return int(np.clip(math.ceil(segment_m / (4.0 * cell_m)), 3, 4))
 
 
 class PathCost:
@@ -138,11 +144,14 @@ class PathCost:
         self._inv_cell = (1.0 / terrain.cell_x_m, 1.0 / terrain.cell_y_m)
         self._start = problem.start_m.astype(dt)
         self._goal = problem.goal_m.astype(dt)
-        self._tx: WorkArray = problem.threat_x_m.astype(dt)
-        self._ty: WorkArray = problem.threat_y_m.astype(dt)
-        self._danger_r: WorkArray = problem.danger_radius_m.astype(dt)
-        self._clear_above: WorkArray = problem.clear_above_m.astype(dt)
         self._has_tops = bool(np.isfinite(problem.threat_top_m).any())
+        self._threats = ThreatArrays(
+            x_m=problem.threat_x_m.astype(dt),
+            y_m=problem.threat_y_m.astype(dt),
+            danger_radius_m=problem.danger_radius_m.astype(dt),
+            clear_above_m=problem.clear_above_m.astype(dt) if self._has_tops else None,
+            margin_m=problem.danger_margin_m,
+        )
         self.clearance = clearance
         self.node_order = node_order
         spacing_m = 1.3 * straight_m / (n_nodes + 1) / (samples + 1)
@@ -212,10 +221,10 @@ class PathCost:
         climb_change = np.abs(np.diff(climb, axis=1)).sum(axis=1).astype(np.float64)
         smoothness = self.a1 * turn + self.a2 * climb_change
 
-        interior = z[:, 1:-1].astype(np.float64)
-        altitude = interior.std(axis=1) if interior.shape[1] > 0 else np.zeros(z.shape[0])
+        altitude = _population_std(z[:, 1:-1])
 
-        threat, collision = self._threat_terms(x, y, z, dx, dy, horizontal2)
+        segments = Segments.of(x, y, z, self._has_tops, (dx, dy, horizontal2))
+        threat, collision = threat_terms(self._threats, segments)
         violation = collision + self._clearance_violation(x, y, z, dx, dy, dz)
 
         w1, w2, w3, w4 = problem.weights
@@ -224,49 +233,6 @@ class PathCost:
             violation > 0.0, self.penalty_offset + self.penalty_per_m * violation, 0.0
         )
         return CostBreakdown(total, length, threat, altitude, smoothness, violation)
-
-    def _threat_terms(
-        self,
-        x: WorkArray,
-        y: WorkArray,
-        z: WorkArray,
-        dx: WorkArray,
-        dy: WorkArray,
-        horizontal2: WorkArray,
-    ) -> tuple[FloatArray, FloatArray]:
-        """(danger cost, collision depth), each (P,).
-
-        One pass over (K, P * S) arrays (threats outermost, so numpy's inner loops run over
-        the long contiguous axis), in place."""
-        count = x.shape[0]
-        if self.problem.n_threats == 0:
-            return np.zeros(count), np.zeros(count)
-        margin = self.dtype(self.problem.danger_margin_m)
-        ax = np.ascontiguousarray(x[:, :-1]).reshape(-1)
-        ay = np.ascontiguousarray(y[:, :-1]).reshape(-1)
-        sdx, sdy = dx.reshape(-1), dy.reshape(-1)
-        inverse = 1.0 / np.where(horizontal2 > 0.0, horizontal2, 1.0).reshape(-1)
-        rx = self._tx[:, None] - ax  # (K, P*S) threat centre relative to segment start
-        ry = self._ty[:, None] - ay
-        t = rx * sdx
-        t += ry * sdy
-        t *= inverse
-        np.clip(t, 0.0, 1.0, out=t)
-        rx -= t * sdx
-        ry -= t * sdy
-        rx *= rx
-        ry *= ry
-        rx += ry
-        np.sqrt(rx, out=rx)  # horizontal distance d
-        depth = np.subtract(self._danger_r[:, None], rx, out=rx)  # (R + D + S) - d
-        if self._has_tops:
-            low = np.minimum(z[:, :-1], z[:, 1:]).reshape(-1)
-            depth *= low < self._clear_above[:, None]
-        per_path = depth.reshape(-1, count, dx.shape[1])
-        danger = _per_path_sum(np.clip(per_path, 0.0, margin))
-        per_path -= margin
-        collision = _per_path_sum(np.maximum(per_path, 0.0, out=per_path))
-        return danger, collision
 
     def _clearance_violation(
         self,
@@ -300,6 +266,19 @@ class PathCost:
         np.maximum(above, 0.0, out=above)
         below += above
         return _per_path_sum(below.reshape(-1, count, segments))
+
+
+def _population_std(values: WorkArray) -> FloatArray:
+    """(P, n) -> (P,) float64 standard deviation over each row (0 for empty rows); written out
+    because np.std's overhead dominates at this size."""
+    count, width = values.shape
+    if width == 0:
+        return np.zeros(count)
+    mean = values.sum(axis=1) * (1.0 / width)
+    deviation = values - mean[:, None]
+    deviation *= deviation
+    result: FloatArray = np.sqrt(deviation.sum(axis=1) * (1.0 / width)).astype(np.float64)
+    return result
 
 
 def _per_path_sum(values: WorkArray) -> FloatArray:

@@ -19,7 +19,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.ndimage import maximum_filter, minimum_filter
 
 from gcs_planner.planning.terrain import Terrain
 
@@ -29,22 +28,51 @@ IntArray = NDArray[np.intp]
 
 def _pool(grid: NDArray[np.float64], block: int, reduce: str) -> NDArray[np.float64]:
     """Per-block max or min of `grid` (edges padded by repetition)."""
+    return _shaped(grid, block).__getattribute__(reduce)(axis=(1, 3))  # type: ignore[no-any-return]
+
+
+def _shaped(grid: NDArray[np.float64], block: int) -> NDArray[np.float64]:
+    """(rows/b, b, cols/b, b) view of `grid` padded by repetition to multiples of b."""
     rows, cols = grid.shape
     padded = np.pad(grid, ((0, (-rows) % block), (0, (-cols) % block)), mode="edge")
-    shaped = padded.reshape(padded.shape[0] // block, block, padded.shape[1] // block, block)
+    return padded.reshape(padded.shape[0] // block, block, padded.shape[1] // block, block)
+
+
+def _widened_blocks(grid: NDArray[np.float64], block: int, reduce: str) -> NDArray[np.float64]:
+    """Per-block max (or min) over each block and the ring of cells around it.
+
+    One pass over the grid for the blocks, then only the blocks' edge rows, columns and
+    corners (O(cells / block)) for the ring."""
+    pick = np.maximum if reduce == "max" else np.minimum
+    shaped = _shaped(grid, block)
     result: NDArray[np.float64] = getattr(shaped, reduce)(axis=(1, 3))
+    edges = {
+        "first_row": getattr(shaped[:, 0, :, :], reduce)(axis=-1),
+        "last_row": getattr(shaped[:, -1, :, :], reduce)(axis=-1),
+        "first_col": getattr(shaped[:, :, :, 0], reduce)(axis=1),
+        "last_col": getattr(shaped[:, :, :, -1], reduce)(axis=1),
+    }
+    # Neighbours along rows (block row i - 1 ends next to row i's start) and columns.
+    pick(result[1:], edges["last_row"][:-1], out=result[1:])
+    pick(result[:-1], edges["first_row"][1:], out=result[:-1])
+    pick(result[:, 1:], edges["last_col"][:, :-1], out=result[:, 1:])
+    pick(result[:, :-1], edges["first_col"][:, 1:], out=result[:, :-1])
+    # Diagonal neighbours contribute one corner cell each.
+    pick(result[1:, 1:], shaped[:-1, -1, :-1, -1], out=result[1:, 1:])
+    pick(result[1:, :-1], shaped[:-1, -1, 1:, 0], out=result[1:, :-1])
+    pick(result[:-1, 1:], shaped[1:, 0, :-1, -1], out=result[:-1, 1:])
+    pick(result[:-1, :-1], shaped[1:, 0, 1:, 0], out=result[:-1, :-1])
     return result
 
 
 def _levels(grid: NDArray[np.float64], block: int, reduce: str) -> list[NDArray[np.float64]]:
-    widen = maximum_filter if reduce == "max" else minimum_filter
-    levels = [_pool(widen(grid, size=3, mode="nearest"), block, reduce)]
+    levels = [_widened_blocks(grid, block, reduce)]
     while levels[-1].shape != (1, 1):
         levels.append(_pool(levels[-1], 2, reduce))
     return levels
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: identity, not value, equality
 class TerrainEnvelope:
     """Per-block highest and lowest ground of every level, flattened and concatenated, in the
     working dtype. Block (i, j) of a level counts from the south-west: i along y, j along x."""
@@ -60,6 +88,14 @@ class TerrainEnvelope:
     half_cell_y: float
     width_m: float
     height_m: float
+
+    @property
+    def block_cols32(self) -> NDArray[np.int32]:
+        return self.block_cols.astype(np.int32)
+
+    @property
+    def offsets32(self) -> NDArray[np.int32]:
+        return self.offsets.astype(np.int32)
 
     @property
     def levels(self) -> int:
@@ -129,8 +165,8 @@ class TerrainEnvelope:
         j += (x0 + self.half_cell_x) * inv_x
         i = t * (dy * inv_y)
         i += (y0 + self.half_cell_y) * inv_y
-        index = i.astype(np.intp)
-        index *= self.block_cols[level]
-        index += j.astype(np.intp)
-        index += self.offsets[level]
+        index = i.astype(np.int32)
+        index *= self.block_cols32[level]
+        index += j.astype(np.int32)
+        index += self.offsets32[level]
         return self.high.take(index, mode="clip"), self.low.take(index, mode="clip")

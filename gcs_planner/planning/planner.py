@@ -36,7 +36,12 @@ __all__ = ["CostTerms", "PlanOptions", "PlanResult", "PlanStatus", "plan"]
 
 @dataclass(frozen=True)
 class PlanOptions:
-    """What to run. `swarm` overrides any `SwarmSettings` field (w_max, cauchy_beta, ...)."""
+    """What to run. `swarm` overrides any `SwarmSettings` field (w_max, cauchy_beta, ...).
+
+    `paper_faithful=True` turns off what goes beyond the paper's optimiser (the coarse-search
+    seeding); `node_order` is part of how a particle is read as a path and applies to every
+    variant alike ("as_given" flies the nodes in particle order, as a literal reading would).
+    `seed_source` replaces the coarse search (tests, benchmarks)."""
 
     algorithm: str = "ipso"
     particles: int = 500
@@ -165,7 +170,18 @@ def plan(
         nodes=options.nodes,
         seeded=seeds is not None,
         evaluations=outcome.evaluations,
-        parameters=dataclasses.asdict(settings),
+        parameters={
+            **dataclasses.asdict(settings),
+            "paper_faithful": options.paper_faithful,
+            "seed_fraction": options.seed_fraction if seeds is not None else 0.0,
+            "node_order": options.node_order,
+            "smoothing": options.smoothing,
+            "samples_per_segment": cost.samples_per_segment,
+            "penalty_per_m": cost.penalty_per_m,
+            "penalty_offset": cost.penalty_offset,
+            "turn_coefficient": options.turn_coefficient,
+            "climb_coefficient": options.climb_coefficient,
+        },
     )
 
 

@@ -6,7 +6,9 @@ Everything the issue asks to refuse is refused here (or in the scenario models) 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -51,7 +53,7 @@ def check_limits(scenario: Scenario, terrain: Terrain, limits: ScenarioLimits) -
         )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: identity, not value, equality
 class PlanningProblem:
     """Start/goal as [x_m, y_m, alt_amsl_m]; threats as arrays of shape (K,)."""
 
@@ -96,6 +98,7 @@ class PlanningProblem:
         cls, scenario: Scenario, terrain: Terrain, limits: ScenarioLimits | None = None
     ) -> PlanningProblem:
         check_limits(scenario, terrain, limits or ScenarioLimits())
+        _check_finite(scenario)
         uav = scenario.uav
         if uav.min_agl_m >= uav.max_agl_m:
             raise ScenarioError("uav.max_agl_m", "must be above min_agl_m")
@@ -149,6 +152,22 @@ class PlanningProblem:
                 f"its centre, collision radius {self.collision_radius_m[index]:.1f} m)",
                 status,
             )
+
+
+def _check_finite(scenario: Scenario) -> None:
+    """NaN and infinities (which Python's JSON reader accepts) are refused, naming the field."""
+    groups: list[tuple[str, Any]] = [
+        ("origin", scenario.origin),
+        ("start", scenario.start),
+        ("goal", scenario.goal),
+        ("uav", scenario.uav),
+        ("weights", scenario.weights),
+    ]
+    groups += [(f"threats[{i}]", threat) for i, threat in enumerate(scenario.threats)]
+    for prefix, model in groups:
+        for name, value in model.model_dump().items():
+            if isinstance(value, float) and not math.isfinite(value):
+                raise ScenarioError(f"{prefix}.{name}", "must be a finite number")
 
 
 def _endpoint(point: Endpoint, terrain: Terrain, name: str, status: str) -> FloatArray:

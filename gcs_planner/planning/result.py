@@ -46,7 +46,7 @@ class CostTerms:
         )
 
 
-@dataclass
+@dataclass(eq=False)  # holds arrays: identity, not value, equality
 class PlanResult:
     """`nodes_local` (n, 3) and `path_local` (M, 3) hold [x_m, y_m, alt_amsl_m]; `path_local`
     is the dense smoothed path that was verified. `min_threat_clearance_m` is +inf without

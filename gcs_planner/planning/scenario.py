@@ -97,7 +97,7 @@ class SyntheticSpec(_Model):
 
 
 class SyntheticTerrain(_Model):
-    synthetic: SyntheticSpec = SyntheticSpec()
+    synthetic: SyntheticSpec
 
 
 class BuiltinTerrain(_Model):

@@ -62,32 +62,35 @@ def _avoid_bad(values: FloatArray, rng: np.random.Generator, margin: float) -> N
 class ChaosInit:
     """Logistic-map initialisation (eq. 12): z_{i+1} = mu z_i (1 - z_i), mapped onto the bounds.
 
-    The chaotic sequences run along the shorter side of the (count, dims) matrix (one sequence
-    per coordinate across the particles, or one per particle across its coordinates), so the
-    Python-level recursion takes min(count, dims) steps.
-
-    The seed vector z_0 is uniform in (0, 1) away from 0, 0.25, 0.5, 0.75 and 1 (fixed points
-    of the map or points mapped onto one); `burn_in` iterations are discarded first. Any value
-    that lands near one of those points is redrawn, so no sequence collapses."""
+    Every coordinate follows its own chaotic sequence across the particles (particle i + 1's
+    coordinate d is the map applied to particle i's), as in CPSO. The particles are split into
+    `chains` consecutive runs with independent seeds, so that the Python-level recursion takes
+    about count / chains steps. Seeds are uniform in (0, 1) away from 0, 0.25, 0.5, 0.75 and 1
+    (fixed points of the map, or points mapped onto one); `burn_in` iterations are discarded
+    first, and any value that lands near one of those points is redrawn, so no sequence
+    collapses. (The map's values follow its invariant arcsine density, denser near the bounds.)"""
 
     mu: float = 4.0
     burn_in: int = 20
     margin: float = 1e-6
+    chains: int = 10
 
     def sequence(self, rng: np.random.Generator, count: int, dims: int) -> FloatArray:
         """(count, dims) chaotic values in (0, 1)."""
-        steps, width = (count, dims) if count <= dims else (dims, count)
-        z = rng.uniform(self.margin, 1.0 - self.margin, width)
+        chains = max(1, min(self.chains, count))
+        steps = -(-count // chains)  # ceil
+        z = rng.uniform(self.margin, 1.0 - self.margin, (chains, dims))
         _avoid_bad(z, rng, self.margin)
         for _ in range(self.burn_in):
             z = self.mu * z * (1.0 - z)
             _avoid_bad(z, rng, self.margin)
-        out = np.empty((steps, width))
+        out = np.empty((chains, steps, dims))
         for i in range(steps):
             z = self.mu * z * (1.0 - z)
             _avoid_bad(z, rng, self.margin)
-            out[i] = z
-        return out if count <= dims else out.T.copy()
+            out[:, i] = z
+        result: FloatArray = out.reshape(chains * steps, dims)[:count]
+        return result
 
     def __call__(
         self, rng: np.random.Generator, lower: FloatArray, upper: FloatArray, count: int

@@ -60,7 +60,8 @@ class SwarmSettings:
     c2_min: float = 1.2
     c2_max: float = 1.5
     chaos_mu: float = 4.0
-    velocity_fraction: float = 0.2
+    velocity_fraction: float = 0.2  # |v| <= velocity_fraction * range, per coordinate
+    initial_velocity_fraction: float = 1.0  # initial v uniform in +-(this * v_max)
     learning_form: Literal["notes", "literal"] = "notes"
     mutation_form: Literal["notes", "literal"] = "notes"
     cauchy_scale: float = 0.05
@@ -181,7 +182,7 @@ def run_swarm(
     velocities: NDArray[Any] = rng.random(positions.shape, dtype=dt)
     velocities *= 2.0
     velocities -= 1.0
-    velocities *= v_max
+    velocities *= v_max * dt(settings.initial_velocity_fraction)
     values = np.asarray(cost(positions), dtype=np.float64)
     evaluations = count
     best_positions = positions.copy()

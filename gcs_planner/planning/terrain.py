@@ -21,7 +21,7 @@ T = TypeVar("T")
 ArrayT = TypeVar("ArrayT", NDArray[np.float32], NDArray[np.float64])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: identity, not value, equality
 class Terrain:
     """A (rows, cols) float64 elevation grid, metres AMSL, row 0 north."""
 
@@ -106,10 +106,10 @@ def bilinear(flat: ArrayT, rows: int, cols: int, col: ArrayT, row_s: ArrayT) -> 
     fy = row_s - s0.astype(row_s.dtype)
     south = (rows - 1 - s0) * cols + c0  # the southern row of the cell pair
     north = south - cols
-    z_s = flat[south]
-    z_s += (flat[south + 1] - z_s) * fx
-    z_n = flat[north]
-    z_n += (flat[north + 1] - z_n) * fx
+    z_s = flat.take(south)
+    z_s += (flat.take(south + 1) - z_s) * fx
+    z_n = flat.take(north)
+    z_n += (flat.take(north + 1) - z_n) * fx
     z_n -= z_s
     z_n *= fy
     z_s += z_n

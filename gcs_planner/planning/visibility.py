@@ -8,14 +8,11 @@ on the horizontal projection, and hence on the 3-D length, of every feasible pat
 The graph is exact (a tangent visibility graph): nodes are start, goal and the tangent points of
 the lines start-disc, disc-goal and disc-disc (outer and inner bitangents); edges are the tangent
 segments that do not cut any disc, and the arcs between consecutive tangent points on one circle
-that do not run inside another disc. Dijkstra on it gives the exact shortest length. Everything
+that do not run inside another disc. Dijkstra (scipy) gives the exact shortest length. Everything
 is vectorised over points, segments and discs (100 threats take well under a second).
 
-Threats with a finite top (`top_m` AMSL): the cost treats a segment entirely above `top + D` as
-clear. Such a threat counts as an obstacle for the bound only if the UAV cannot be there at all:
-`top + D >= ceiling`, where `ceiling` is the highest altitude the AGL band allows over the disc
-(`gcs_planner.planning.seeding.overfly_ceilings_amsl_m` computes it as the highest terrain near
-the disc + `max_agl_m`). Dropping a threat only relaxes the problem: the bound stays a lower bound.
+Which threats are discs (threats with a finite top may be overflown) is decided by
+`gcs_planner.planning.seeding.problem_discs`.
 
 Detour alternatives: for the threats nearest the start-goal line, each is forced to be passed on
 its left or its right side (a ray from its centre, perpendicular to the start-goal line, is made
@@ -70,33 +67,6 @@ class DetourPath:
     sides: tuple[tuple[int, int], ...] = ()
 
 
-def collision_discs(
-    threats: Sequence[tuple[float, float, float, float | None]],
-    diameter_m: float,
-    ceilings_amsl_m: Sequence[float] | None = None,
-) -> list[Disc]:
-    """Collision-zone discs of the threats `(x_m, y_m, radius_m, top_m)` that cannot be overflown.
-
-    `ceilings_amsl_m[k]` is the highest altitude the UAV may fly over threat k's disc (highest
-    terrain in it + max AGL). A threat with `top_m` None, or with `top_m + diameter_m >= ceiling`,
-    is an obstacle; the others are dropped. Without ceilings every threat is an obstacle.
-    """
-    if diameter_m < 0:
-        raise ValueError("diameter_m: must be >= 0")
-    discs: list[Disc] = []
-    for index, (x_m, y_m, radius_m, top_m) in enumerate(threats):
-        if radius_m < 0:
-            raise ValueError(f"threats[{index}].radius_m: must be >= 0")
-        overflown = (
-            top_m is not None
-            and ceilings_amsl_m is not None
-            and top_m + diameter_m < ceilings_amsl_m[index]
-        )
-        if not overflown:
-            discs.append(Disc(float(x_m), float(y_m), float(radius_m) + float(diameter_m)))
-    return discs
-
-
 def drop_contained(discs: Sequence[Disc]) -> list[Disc]:
     """The discs not inside (or equal to) another one: the same free space, fewer obstacles."""
     if not discs:
@@ -143,6 +113,7 @@ class _Graph:
     arc_disc: IntArray  # -1 for a straight segment
     arc_start: FloatArray
     arc_sweep: FloatArray
+    key: IntArray  # min(a, b) * P + max(a, b), ascending, unique
 
 
 def _tangent_candidates(
@@ -251,17 +222,24 @@ def _build_graph(start: FloatArray, goal: FloatArray, all_discs: Sequence[Disc])
     seg_a, seg_b = seg_a[clear], seg_b[clear]
     arc_a, arc_b, arc_k, arc_s, arc_w = _arcs(disc_of, angle_of, valid, c, r)
     n_seg = len(seg_a)
+    edge_a, edge_b = np.concatenate([seg_a, arc_a]), np.concatenate([seg_b, arc_b])
+    weight = np.concatenate(
+        [np.linalg.norm(points[seg_b] - points[seg_a], axis=1), r[arc_k] * arc_w]
+    )
+    # keep the lightest edge between each pair of nodes, sorted by the pair's key
+    key = np.minimum(edge_a, edge_b) * len(points) + np.maximum(edge_a, edge_b)
+    order = np.lexsort((weight, key))
+    first = order[np.concatenate([[True], key[order][1:] != key[order][:-1]])[: len(order)]]
     return _Graph(
         discs=discs,
         points=points,
-        edge_a=np.concatenate([seg_a, arc_a]),
-        edge_b=np.concatenate([seg_b, arc_b]),
-        weight=np.concatenate(
-            [np.linalg.norm(points[seg_b] - points[seg_a], axis=1), r[arc_k] * arc_w]
-        ),
-        arc_disc=np.concatenate([np.full(n_seg, -1, dtype=np.intp), arc_k]),
-        arc_start=np.concatenate([np.zeros(n_seg), arc_s]),
-        arc_sweep=np.concatenate([np.zeros(n_seg), arc_w]),
+        edge_a=edge_a[first],
+        edge_b=edge_b[first],
+        weight=weight[first],
+        arc_disc=np.concatenate([np.full(n_seg, -1, dtype=np.intp), arc_k])[first],
+        arc_start=np.concatenate([np.zeros(n_seg), arc_s])[first],
+        arc_sweep=np.concatenate([np.zeros(n_seg), arc_w])[first],
+        key=key[first],
     )
 
 
@@ -277,14 +255,8 @@ def _arc_polyline(disc: Disc, start: float, sweep: float, forward: bool) -> Floa
 
 def _solve(graph: _Graph, allowed: BoolArray) -> tuple[float, FloatArray]:
     """Dijkstra over the allowed edges; returns (length, polyline (M, 2)), (inf, empty) if none."""
-    edges = np.flatnonzero(allowed)
-    a, b = graph.edge_a[edges], graph.edge_b[edges]
-    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    chosen = np.flatnonzero(allowed)
     n = len(graph.points)
-    order = np.lexsort((graph.weight[edges], lo * n + hi))
-    key = (lo * n + hi)[order]
-    first = np.concatenate([[True], key[1:] != key[:-1]]) if len(key) else np.zeros(0, bool)
-    chosen = edges[order][first]  # the lightest edge between each pair of nodes
     ca, cb = graph.edge_a[chosen], graph.edge_b[chosen]
     w = graph.weight[chosen] + 1e-12  # explicit, strictly positive weights
     matrix = csr_matrix(
@@ -300,7 +272,7 @@ def _solve(graph: _Graph, allowed: BoolArray) -> tuple[float, FloatArray]:
     route.reverse()
     steps = np.array(route)
     step_keys = np.minimum(steps[:-1], steps[1:]) * n + np.maximum(steps[:-1], steps[1:])
-    step_edges = chosen[np.searchsorted(key[first], step_keys)]
+    step_edges = chosen[np.searchsorted(graph.key[chosen], step_keys)]
     parts: list[FloatArray] = [graph.points[0][None, :]]
     length = 0.0
     for (u, v), edge in zip(itertools.pairwise(route), step_edges, strict=True):

@@ -105,12 +105,24 @@ class PlanRepository:
     def update_progress(
         self, plan_id: str, iteration: int, of: int, best_cost: float | None
     ) -> bool:
-        return self._update(
-            plan_id,
-            "status = ?, progress_iteration = ?, progress_of = ?, progress_best_cost = ?",
-            (RUNNING, iteration, of, _finite_or_none(best_cost)),
-            allowed=ACTIVE_STATUSES,
-        )
+        """Record a step of an active plan; a step older than the one stored is ignored."""
+        with self.db.connect() as conn:
+            changed = conn.execute(
+                "UPDATE plans SET status = ?, progress_iteration = ?, progress_of = ?,"
+                " progress_best_cost = ?, updated_at = ?"
+                " WHERE id = ? AND status IN (?, ?) AND progress_iteration <= ?",
+                (
+                    RUNNING,
+                    iteration,
+                    of,
+                    _finite_or_none(best_cost),
+                    utc_now_iso(),
+                    plan_id,
+                    *ACTIVE_STATUSES,
+                    iteration,
+                ),
+            ).rowcount
+        return bool(changed)
 
     def finish(
         self,

@@ -8,7 +8,7 @@ without progress. Clear and set-current re-send every `timeout_s`, at most `retr
 from __future__ import annotations
 
 from mission.items import MissionItem
-from mission.link.errors import MissionClearError, MissionDownloadError
+from mission.link.errors import MissionClearError, MissionDownloadError, MissionLinkError
 from mission.link.messages import (
     Message,
     MissionAck,
@@ -62,33 +62,55 @@ _NOT_FATAL = (MissionResult.ACCEPTED, MissionResult.INVALID_SEQUENCE)
 def download_items(
     session: Session, mission_type: int, policy: RetryPolicy
 ) -> tuple[list[MissionItem], int]:
-    """Read the vehicle's list of `mission_type`: (items, re-sends)."""
-    count, retries = _request_count(session, mission_type, policy)
+    """Read the vehicle's list of `mission_type`: (items, re-sends).
+
+    A transfer the vehicle abandoned (MAVSDK gives up after 5 re-sends, PX4 aborts on an
+    out-of-order request with ERROR) is restarted from `MISSION_REQUEST_LIST`, at most
+    `retries` times.
+    """
+    retries = 0
+    for restart in range(policy.retries + 1):
+        count, count_retries = _request_count(session, mission_type, policy)
+        items, item_retries, failure = _fetch_items(session, mission_type, count, policy)
+        retries += count_retries + item_retries + restart
+        if failure is None:
+            session.send(MissionAck(result=MissionResult.ACCEPTED, mission_type=mission_type))
+            return items, retries
+        if restart == policy.retries:
+            raise failure
+    raise AssertionError("unreachable")
+
+
+def _fetch_items(
+    session: Session, mission_type: int, count: int, policy: RetryPolicy
+) -> tuple[list[MissionItem], int, MissionLinkError | None]:
+    """Items 0..count-1 one by one: (items, re-sends, why it stopped early or None)."""
     items: list[MissionItem] = []
     clock = session.clock
+    restart_s = min(max(8 * policy.item_timeout_s, policy.timeout_s), policy.stall_s)
+    retries = 0
     started = last_progress = clock()
     while len(items) < count:
         seq = len(items)
         session.send(MissionRequestInt(seq=seq, mission_type=mission_type))
-        deadline = min(clock() + policy.item_timeout_s, last_progress + policy.stall_s)
+        deadline = min(clock() + policy.item_timeout_s, last_progress + restart_s)
         while len(items) == seq:
             msg = session.recv_reply(deadline, (MissionItemInt, MissionAck))
             if msg is None:
                 break
             if isinstance(msg, MissionAck):
                 if msg.mission_type == mission_type and msg.result not in _NOT_FATAL:
-                    raise MissionDownloadError(msg.result, seq)
+                    return items, retries, MissionDownloadError(msg.result, seq)
                 continue
             assert isinstance(msg, MissionItemInt)
             if msg.seq == seq and msg.mission_type == mission_type:
                 items.append(msg.item)
                 last_progress = clock()
         if len(items) == seq:
-            if clock() - last_progress >= policy.stall_s:
-                raise session.timeout("download", seq, started)
+            if clock() - last_progress >= restart_s:
+                return items, retries, session.timeout("download", seq, started)
             retries += 1
-    session.send(MissionAck(result=MissionResult.ACCEPTED, mission_type=mission_type))
-    return items, retries
+    return items, retries, None
 
 
 def _request_count(session: Session, mission_type: int, policy: RetryPolicy) -> tuple[int, int]:

@@ -1,15 +1,19 @@
 """The GCS side of a mission upload: `MISSION_COUNT`, answer every request, wait for the ACK.
 
-- What the vehicle waits for (`MISSION_COUNT` until the first request, then the newest requested
-  item until the next request or the ACK) is re-sent every `item_timeout_s`; the transfer fails
-  after `stall_s` (`retries * timeout_s`) without progress.
 - Every request is answered with `MISSION_ITEM_INT`, duplicates and legacy `MISSION_REQUEST` too.
+- What the vehicle waits for is re-sent, paced for the vehicle (`Pacing`): `MISSION_COUNT` until
+  the first request, the last item every `item_timeout_s` until the ACK, and in between:
+  ArduPilot (re-requests only after 1 s): the pending item, up to 3 times; PX4 (re-requests every
+  250 ms): nothing; others such as MAVSDK (restart their 0.5 s timer on any item and give up
+  after 5 requests): nothing, each item twice once loss was seen, and a restart from
+  `MISSION_COUNT` when requests stop (at most `retries` restarts).
 - `INVALID_SEQUENCE` is not fatal: ArduPilot sends it for a duplicate item and keeps waiting.
   In answer to a re-sent item k it means ArduPilot holds k and lost its request for k+1, so k+1
   is sent once (ArduPilot accepts any item with the seq it waits for) instead of waiting 1 s.
 - After the last item, ArduPilot answers nothing more once it has ACKed: if the ACK was lost and
   the vehicle stays silent for `timeout_s`, the upload ends unacknowledged and only the read-back
   can tell whether the vehicle holds the mission.
+- The transfer fails after `stall_s` without progress.
 """
 
 from __future__ import annotations
@@ -17,10 +21,12 @@ from __future__ import annotations
 import dataclasses
 import logging
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 from mission.items import MissionItem
 from mission.link.errors import upload_error
 from mission.link.messages import (
+    MavAutopilot,
     MissionAck,
     MissionCount,
     MissionItemInt,
@@ -34,6 +40,22 @@ from mission.link.session import Session
 log = logging.getLogger(__name__)
 
 _REPLIES = (MissionRequestInt, MissionRequest, MissionAck)
+
+
+@dataclass(frozen=True, slots=True)
+class Pacing:
+    count_interval_s: float  # MISSION_COUNT re-send interval
+    item_resends: int  # timer re-sends of a pending (not last) item
+    copies_under_loss: int  # copies of each answer once a re-request was seen
+    restart_after_s: float | None  # restart from MISSION_COUNT after this long without requests
+
+
+def pacing_for(autopilot: int | None, policy: RetryPolicy) -> Pacing:
+    if autopilot == MavAutopilot.ARDUPILOTMEGA:
+        return Pacing(policy.item_timeout_s, 3, 1, None)
+    if autopilot == MavAutopilot.PX4:
+        return Pacing(policy.item_timeout_s, 0, 1, None)
+    return Pacing(policy.timeout_s, 0, 2, 2 * policy.timeout_s)
 
 
 def numbered(items: Sequence[MissionItem], mission_type: int) -> list[MissionItem]:
@@ -52,16 +74,25 @@ class _Upload:
         self.items = items
         self.mission_type = mission_type
         self.policy = policy
+        self.pacing = pacing_for(session.autopilot, policy)
         self.retries = 0
+        self.restarts = 0
         self.highest = -1  # highest seq the vehicle requested so far
         self.last_sends = 0  # times the last item was sent
         self.acked = False
         self.armed = False  # the newest item was re-sent since the last request
+        self.resends_of_seq = 0  # timer re-sends of the newest item since its request
+        self.loss_seen = False
 
     def send_item(self, seq: int) -> None:
-        self.session.send(MissionItemInt(item=self.items[seq]))
+        copies = self.pacing.copies_under_loss if self.loss_seen else 1
+        for _ in range(copies):
+            self.session.send(MissionItemInt(item=self.items[seq]))
         if seq == len(self.items) - 1:
             self.last_sends += 1
+
+    def send_count(self) -> None:
+        self.session.send(MissionCount(count=len(self.items), mission_type=self.mission_type))
 
     def run(self) -> int:
         """Upload; returns the number of re-sends (`acked` tells how it ended).
@@ -70,9 +101,9 @@ class _Upload:
         """
         session, policy, count = self.session, self.policy, len(self.items)
         clock = session.clock
-        started = last_progress = last_heard = clock()
-        self.send_pending()
-        next_resend_at = started + policy.item_timeout_s
+        started = last_progress = last_heard = last_request = clock()
+        self.send_count()
+        next_resend_at = started + self.pacing.count_interval_s
         while True:
             now = clock()
             if self.last_sends > 0 and now - last_heard >= policy.timeout_s:
@@ -82,12 +113,15 @@ class _Upload:
                 if self.highest < 0:
                     raise session.timeout("upload (MISSION_COUNT)", None, started)
                 raise session.timeout("upload", min(self.highest + 1, count - 1), started)
+            if self._should_restart(now - last_request):
+                log.debug("the vehicle stopped requesting at seq %d: restarting", self.highest + 1)
+                self.highest, self.restarts, self.loss_seen = -1, self.restarts + 1, True
+                last_progress = last_request = now
+                next_resend_at = now  # sends MISSION_COUNT just below
             if now >= next_resend_at:
-                self.send_pending()
-                self.retries += 1
-                self.armed = self.highest >= 0
-                next_resend_at = now + policy.item_timeout_s
-            msg = session.recv_reply(min(next_resend_at, last_progress + policy.stall_s), _REPLIES)
+                next_resend_at = now + self._resend_pending()
+            wait_until = min(next_resend_at, last_progress + policy.stall_s)
+            msg = session.recv_reply(wait_until, _REPLIES)
             if msg is None:
                 continue
             last_heard = clock()
@@ -99,19 +133,40 @@ class _Upload:
             if msg.mission_type != self.mission_type or not 0 <= msg.seq < count:
                 log.debug("ignoring request outside this upload: %s", msg)
                 continue
+            last_request = last_heard
+            if msg.seq <= self.highest:
+                self.loss_seen = True
             self.send_item(msg.seq)
             self.armed = False
             if msg.seq > self.highest:
                 self.highest = msg.seq
+                self.resends_of_seq = 0
                 last_progress = clock()
             next_resend_at = clock() + policy.item_timeout_s
 
-    def send_pending(self) -> None:
-        """(Re-)send what the vehicle waits for: MISSION_COUNT, or the newest requested item."""
+    def _should_restart(self, since_request_s: float) -> bool:
+        after_s = self.pacing.restart_after_s
+        return (
+            after_s is not None
+            and self.highest >= 0
+            and self.last_sends == 0
+            and since_request_s >= after_s
+            and self.restarts < self.policy.retries
+        )
+
+    def _resend_pending(self) -> float:
+        """Re-send what the vehicle waits for, as pacing allows; returns the next interval."""
         if self.highest < 0:
-            self.session.send(MissionCount(count=len(self.items), mission_type=self.mission_type))
-        else:
+            self.send_count()
+            self.retries += 1
+            return self.pacing.count_interval_s
+        is_last = self.highest == len(self.items) - 1
+        if is_last or self.resends_of_seq < self.pacing.item_resends:
             self.send_item(self.highest)
+            self.retries += 1
+            self.resends_of_seq += 1
+            self.armed = True
+        return self.policy.item_timeout_s
 
     def _finished_by(self, ack: MissionAck) -> bool:
         """True when the ACK ends the upload well; raises when it ends it badly."""

@@ -26,7 +26,9 @@ class ServerThread:
         self.sock.bind(("127.0.0.1", 0))
         port = int(self.sock.getsockname()[1])
         self.base_url = f"http://127.0.0.1:{port}"
-        config = uvicorn.Config(app, log_level="warning", lifespan="on")
+        config = uvicorn.Config(
+            app, log_level="warning", lifespan="on", timeout_graceful_shutdown=5
+        )
         self.server = uvicorn.Server(config)
         self.thread = threading.Thread(
             target=self.server.run, kwargs={"sockets": [self.sock]}, daemon=True

@@ -22,6 +22,7 @@ from gcs_planner.api.main import create_app
 from gcs_planner.core.config import VehicleConfig
 from mission.formats.waypoints import read_waypoints
 from mission.link.compare import mission_differences
+from mission.link.messages import MissionResult
 from mission.mock import MockAutopilot
 from tests.e2e.support import ServerThread, poll, sse_events, wait_ready
 from tests.gcs_planner.api.support import make_settings, plan_body, scenario
@@ -60,13 +61,29 @@ def vehicle(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
 
 
 @pytest.fixture(scope="module")
-def client(vehicle: Any, tmp_path_factory: pytest.TempPathFactory) -> Iterator[httpx.Client]:
+def full_vehicle() -> Iterator[Any]:
+    """A vehicle that refuses every upload with MISSION_ACK NO_SPACE."""
+    autopilot = MockAutopilot(listen="udpin:127.0.0.1:0", reject=MissionResult.NO_SPACE)
+    autopilot.start()
+    try:
+        yield autopilot
+    finally:
+        autopilot.stop()
+
+
+@pytest.fixture(scope="module")
+def client(
+    vehicle: Any, full_vehicle: Any, tmp_path_factory: pytest.TempPathFactory
+) -> Iterator[httpx.Client]:
     settings = make_settings(
         tmp_path_factory.mktemp("service"),
         upload_timeout_s=5.0,
         max_upload_bytes=8_000_000,
         max_grid_cells=1_000_000,
-        vehicles=[VehicleConfig(name="mock", url=vehicle.connect_url, profile="ardupilot")],
+        vehicles=[
+            VehicleConfig(name="mock", url=vehicle.connect_url, profile="ardupilot"),
+            VehicleConfig(name="full", url=full_vehicle.connect_url),
+        ],
     )
     with (
         ServerThread(create_app(settings)) as server,
@@ -118,7 +135,7 @@ def test_dem_to_plan_to_exports_to_vehicle(client: httpx.Client, vehicle: Any) -
     assert files["plot.png"].content.startswith(b"\x89PNG\r\n\x1a\n")
 
     vehicles = client.get("/v1/vehicles").json()
-    assert [v["name"] for v in vehicles] == ["mock"]
+    assert [v["name"] for v in vehicles] == ["mock", "full"]
     response = client.post(f"/v1/plans/{plan_id}/uploads", json={"vehicle": "mock"})
     assert response.status_code == 202 and response.json()["status"] == "queued"
     upload = poll(client, f"/v1/uploads/{response.json()['id']}", {"verified", "failed"})
@@ -156,3 +173,16 @@ def test_a_real_geotiff_is_uploaded_and_planned_over(client: httpx.Client) -> No
     plan = poll(client, f"/v1/plans/{response.json()['id']}", {"feasible", "infeasible", "failed"})
     assert plan["status"] in {"feasible", "infeasible"}, plan
     assert plan["report"] and plan["progress"]["iteration"] == 10
+
+
+def test_a_vehicle_that_refuses_reports_the_ack_code(client: httpx.Client) -> None:
+    response = client.post("/v1/plans", json=plan_body(scenario=scenario(threats=1)))
+    plan_id = response.json()["id"]
+    plan = poll(client, f"/v1/plans/{plan_id}", {"feasible", "infeasible", "failed"})
+    assert plan["status"] == "feasible"
+    response = client.post(f"/v1/plans/{plan_id}/uploads", json={"vehicle": "full"})
+    assert response.status_code == 202
+    upload = poll(client, f"/v1/uploads/{response.json()['id']}", {"verified", "failed"})
+    assert upload["status"] == "failed"
+    assert (upload["ack_code"], upload["ack_name"]) == (4, "NO_SPACE")
+    assert upload["timed_out"] is False and "NO_SPACE" in upload["error"]

@@ -11,9 +11,11 @@ import pytest
 
 from gcs_planner.benchmarks.experiment import (
     FIGURE2,
+    FIGURE2_ABLATION,
     FIGURE3,
     FIGURE_3D,
     FIGURE_PRODUCT_3D,
+    RUNS_JSON,
     TABLE,
     run_table2,
 )
@@ -64,8 +66,9 @@ def test_variants_are_the_paper_ablation_and_product_rows() -> None:
     ablated = {key for v in VARIANTS if v.group == "ablation" for key in v.swarm}
     assert ablated == {"chaos_init", "adaptive", "mutation"}
     product = [v for v in VARIANTS if v.group == "product"]
-    assert len(product) == 1 and not product[0].paper_faithful
+    assert [v.paper_faithful for v in product] == [False, False]
     assert product[0].options(10, 5, 4, 0).uses_seeding()
+    assert not product[1].options(10, 5, 4, 0).uses_seeding()
     assert not PAPER_VARIANTS[-1].options(10, 5, 4, 0).uses_seeding()
 
 
@@ -89,13 +92,25 @@ def test_table2_writes_table_and_figures(tmp_path: Path) -> None:
     assert report.markdown.count(header) == 3  # paper, ablation, product tables
     for variant in VARIANTS:
         assert f"| {variant.name} |" in report.markdown
-    for name in (TABLE, FIGURE2, FIGURE3, FIGURE_3D, FIGURE_PRODUCT_3D):
+    for name in (
+        TABLE,
+        RUNS_JSON,
+        FIGURE2,
+        FIGURE2_ABLATION,
+        FIGURE3,
+        FIGURE_3D,
+        FIGURE_PRODUCT_3D,
+    ):
         assert (tmp_path / "out" / name).is_file()
-    for name in (FIGURE2, FIGURE3, FIGURE_3D, FIGURE_PRODUCT_3D):
+    for name in (FIGURE2, FIGURE2_ABLATION, FIGURE3, FIGURE_3D, FIGURE_PRODUCT_3D):
         assert (tmp_path / "out" / name).read_bytes()[:8] == PNG_MAGIC
     assert report.bound_m > 1600.0  # the threat sits on the straight line
-    product = report.summaries[-1]
-    assert product.variant.group == "product" and all(r.feasible for r in product.runs)
+    records = json.loads((tmp_path / "out" / RUNS_JSON).read_text(encoding="utf-8"))
+    assert [v["name"] for v in records["variants"]] == [v.name for v in VARIANTS]
+    assert all(len(v["runs"]) == 2 for v in records["variants"])
+    product = report.summaries[-2]
+    assert product.variant.name == "ipso (product default)"
+    assert all(r.feasible for r in product.runs)
 
 
 def test_cli_table2_without_ablation(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

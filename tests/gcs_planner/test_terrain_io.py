@@ -54,10 +54,11 @@ def test_geotiff_without_scale_needs_a_cell_size(tmp_path: Path) -> None:
     assert caught.value.field == "terrain.file"
 
 
-def test_the_real_christmas_island_geotiff() -> None:
+def test_the_real_christmas_island_geotiff(caplog: pytest.LogCaptureFixture) -> None:
     if not CHRISTMAS.is_file():
         pytest.skip("shared test data not available")
     terrain = read_terrain_bytes(CHRISTMAS.read_bytes(), CHRISTMAS.name, None)
+    assert "GDAL_NODATA" not in caplog.text  # tifffile's note about the tag is not shown
     assert (terrain.rows, terrain.cols) == (879, 1045)
     assert (terrain.cell_x_m, terrain.cell_y_m) == (5.0, 5.0)
     assert 48.0 < terrain.min_m < 50.0 and 295.0 < terrain.max_m < 297.0
@@ -218,3 +219,22 @@ def test_scenario_file_errors(tmp_path: Path) -> None:
         load_scenario_file(path)
     with pytest.raises(ScenarioError, match="cannot read"):
         load_scenario_file(tmp_path / "absent.json")
+
+
+def test_geographic_geotiff_cells_become_metres(tmp_path: Path) -> None:
+    step_deg = 1.0 / 1200.0  # 3 arc-seconds
+    geokeys = (1, 1, 0, 1, 1024, 0, 1, 2)  # GTModelTypeGeoKey = 2: geographic
+    tifffile.imwrite(
+        tmp_path / "geo.tif",
+        np.zeros((4, 5), np.float32),
+        extratags=[
+            (33550, "d", 3, (step_deg, step_deg, 0.0), False),
+            (33922, "d", 6, (0.0, 0.0, 0.0, -84.4, 36.7, 0.0), False),
+            (34735, "H", len(geokeys), geokeys, False),
+        ],
+    )
+    terrain = load_terrain(FileTerrain(file="geo.tif"), tmp_path)
+    east, north = metres_per_degree(36.7 - 2 * step_deg)
+    assert terrain.cell_x_m == pytest.approx(step_deg * east)
+    assert terrain.cell_y_m == pytest.approx(step_deg * north)
+    assert 70.0 < terrain.cell_x_m < 80.0 and 90.0 < terrain.cell_y_m < 95.0

@@ -31,8 +31,10 @@ _NOT_FOUND: dict[int | str, dict[str, object]] = {404: {"model": ErrorMessage}}
 
 
 def summary(record: PlanRecord) -> PlanSummary:
+    scenario = record.request.get("scenario", {})
     return PlanSummary(
         id=record.id,
+        name=str(scenario.get("name", "")) if isinstance(scenario, dict) else "",
         status=record.status,  # type: ignore[arg-type]  # the DB holds only PlanStatus values
         created_at=record.created_at,
         updated_at=record.updated_at,
@@ -76,10 +78,9 @@ def create_plan(body: PlanCreate, service: ServiceDep) -> PlanCreated:
                 f"{limit} plans are queued or running, the limit max_concurrent_jobs={limit}",
             )
         plan_id = uuid.uuid4().hex
-        service.plans.create(plan_id, body.model_dump(mode="json"))
-        record = service.plans.get(plan_id)
-        assert record is not None
-        service.submit(record)
+        request = body.model_dump(mode="json")
+        service.plans.create(plan_id, request)
+        service.submit(plan_id, request)
     return PlanCreated(id=plan_id, status="queued")
 
 

@@ -23,7 +23,9 @@ AUTH = {"Authorization": f"Bearer {TOKEN}"}
 
 @pytest.fixture(scope="module")
 def client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
-    settings = make_settings(tmp_path_factory.mktemp("api"), api_token=TOKEN)
+    settings = make_settings(
+        tmp_path_factory.mktemp("api"), api_token=TOKEN, max_concurrent_jobs=50
+    )
     app = create_app(settings, job=fake_jobs.stepping_job)
     with TestClient(app, raise_server_exceptions=False) as test_client:
         yield test_client
@@ -120,6 +122,7 @@ def test_listing_pages_newest_first(client: TestClient) -> None:
     page = client.get("/v1/plans", params={"limit": 2, "offset": 0}).json()
     assert [item["id"] for item in page["items"]] == ids[::-1][:2]
     assert page["limit"] == 2 and page["offset"] == 0 and page["total"] >= 3
+    assert page["items"][0]["name"] == "api-test"
     rest = client.get("/v1/plans", params={"limit": 2, "offset": 1}).json()
     assert rest["items"][0]["id"] == ids[1]
     assert client.get("/v1/plans", params={"limit": 0}).status_code == 422
@@ -142,4 +145,5 @@ def test_write_endpoints_need_the_token(client: TestClient) -> None:
     response = client.post("/v1/terrains", files={"file": ("a.npy", b"x")})
     assert response.status_code == 401
     assert client.delete("/v1/plans/nope").status_code == 401
+    assert client.post("/v1/plans/nope/uploads", json={"vehicle": "nobody"}).status_code == 401
     assert client.get("/v1/plans").status_code == 200  # reads stay open

@@ -28,6 +28,18 @@ def errors_of(response: Any) -> dict[str, str]:
     return {error["field"]: error["msg"] for error in response.json()["detail"]}
 
 
+def run_to_end(client: TestClient, body: dict[str, Any]) -> dict[str, Any]:
+    """Submit a plan and wait for its final status (so no test leaves work for the next)."""
+    response = client.post("/v1/plans", json=body)
+    assert response.status_code == 202, response.text
+    plan_id = response.json()["id"]
+    final = {"feasible", "infeasible", "failed", "cancelled"}
+    done: dict[str, Any] = wait_until(
+        lambda: client.get(f"/v1/plans/{plan_id}").json(), lambda b: b["status"] in final
+    )
+    return done
+
+
 def npy_bytes(grid: np.ndarray) -> bytes:
     buffer = io.BytesIO()
     np.save(buffer, grid)
@@ -113,7 +125,7 @@ def test_too_many_active_plans_is_429_naming_the_limit(client: TestClient) -> No
             lambda p=plan_id: client.get(f"/v1/plans/{p}").json(),
             lambda b: b["status"] == "cancelled",
         )
-    assert client.post("/v1/plans", json=plan_body(iterations=1)).status_code == 202
+    assert run_to_end(client, plan_body(iterations=1))["status"] == "feasible"
 
 
 def test_terrain_upload_and_read_back(client: TestClient) -> None:
@@ -128,7 +140,16 @@ def test_terrain_upload_and_read_back(client: TestClient) -> None:
     assert created["cell_x_m"] == 30.0 and created["filename"] == "dem.npy"
     assert client.get(f"/v1/terrains/{created['id']}").json() == created
     body = plan_body(scenario=scenario({"id": created["id"]}))
-    assert client.post("/v1/plans", json=body).status_code == 202
+    assert run_to_end(client, body)["status"] == "feasible"
+
+
+def test_an_esri_ascii_grid_carries_its_cell_size(client: TestClient) -> None:
+    text = "ncols 3\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 12.5\n1 2 3\n4 5 6\n"
+    response = client.post("/v1/terrains", files={"file": ("dem.asc", text.encode())})
+    assert response.status_code == 201, response.text
+    created = response.json()
+    assert (created["rows"], created["cols"], created["cell_x_m"]) == (2, 3, 12.5)
+    assert (created["min_m"], created["max_m"]) == (1.0, 6.0)
 
 
 def test_terrain_upload_errors(client: TestClient) -> None:
@@ -176,10 +197,7 @@ def test_terrain_size_limits_are_413_naming_the_limit(client: TestClient) -> Non
 
 
 def test_uploads_to_an_unknown_vehicle_or_unfinished_plan(client: TestClient) -> None:
-    plan_id = client.post("/v1/plans", json=plan_body(iterations=1)).json()["id"]
-    wait_until(
-        lambda: client.get(f"/v1/plans/{plan_id}").json(), lambda b: b["status"] == "feasible"
-    )
+    plan_id = run_to_end(client, plan_body(iterations=1))["id"]
     errors = errors_of(client.post(f"/v1/plans/{plan_id}/uploads", json={"vehicle": "ghost"}))
     assert "ghost" in errors["vehicle"] and "nobody" in errors["vehicle"]
     assert errors_of(client.post(f"/v1/plans/{plan_id}/uploads", json={})) == {
@@ -193,10 +211,7 @@ def test_uploads_to_an_unknown_vehicle_or_unfinished_plan(client: TestClient) ->
 
 
 def test_an_upload_to_a_silent_vehicle_fails_with_a_timeout(client: TestClient) -> None:
-    plan_id = client.post("/v1/plans", json=plan_body(iterations=1)).json()["id"]
-    wait_until(
-        lambda: client.get(f"/v1/plans/{plan_id}").json(), lambda b: b["status"] == "feasible"
-    )
+    plan_id = run_to_end(client, plan_body(iterations=1))["id"]
     response = client.post(f"/v1/plans/{plan_id}/uploads", json={"vehicle": "nobody"})
     assert response.status_code == 202 and response.json()["status"] == "queued"
     upload_id = response.json()["id"]

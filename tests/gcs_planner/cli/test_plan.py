@@ -125,3 +125,27 @@ def test_example_file_is_the_demo_scenario() -> None:
     assert data == json.loads(json.dumps(demo_scenario_data()))
     assert demo_scenario().terrain.model_dump() == {"builtin": "jacksboro"}
     assert len(demo_scenario().threats) == 6
+
+
+@pytest.mark.parametrize(
+    "path", sorted(set(EXAMPLES.glob("*.json")) - set(EXAMPLES.glob("*.schema.json"))), ids=str
+)
+def test_every_example_is_a_valid_scenario(path: Path) -> None:
+    from gcs_planner.planning.problem import PlanningProblem
+    from gcs_planner.terrain_io import load_scenario_file
+
+    scenario, terrain = load_scenario_file(path)
+    problem = PlanningProblem.from_scenario(scenario, terrain)
+    assert problem.n_threats == len(scenario.threats) > 0
+
+
+def test_published_schema_file_is_current() -> None:
+    from gcs_planner.planning.scenario import Scenario
+
+    published = json.loads((EXAMPLES / "scenario.schema.json").read_text())
+    assert published == json.loads(json.dumps(Scenario.model_json_schema()))
+
+
+def test_summary_without_threats(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["plan", str(_write(tmp_path, scenario_data())), *SMALL]) == 0
+    assert "no threat in the way" in capsys.readouterr().out

@@ -59,3 +59,15 @@ def test_bad_options_are_bad_input(argv: list[str], message: str) -> None:
 def test_bad_options_exit_2_with_a_message(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["serve", "--workers", "0"]) == 2
     assert "workers" in capsys.readouterr().err
+
+
+def test_a_database_that_cannot_be_opened_exits_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    not_a_folder = tmp_path / "file"
+    not_a_folder.write_text("x")
+    assert main(["serve", "--db", str(not_a_folder / "db.sqlite")]) == 2
+    assert "database" in capsys.readouterr().err
+    garbage = tmp_path / "garbage.sqlite"
+    garbage.write_bytes(b"not a database at all" * 50)
+    assert main(["serve", "--db", str(garbage)]) == 2

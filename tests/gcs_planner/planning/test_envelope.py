@@ -54,3 +54,23 @@ def test_a_long_segment_over_a_narrow_ridge_is_seen() -> None:
     assert cost.path_breakdown(path).violation[0] > 0
     exact = PathCost(problem, 1, samples_per_segment=3, precision="float64", clearance="exact")
     assert exact.path_breakdown(path).violation[0] == 0  # the exact samples step over it
+
+
+def test_blocks_match_a_widened_reference() -> None:
+    from scipy.ndimage import maximum_filter, minimum_filter
+
+    grid = np.random.default_rng(3).normal(0.0, 50.0, (23, 31))
+    terrain = Terrain(grid, 1.0, 1.0)
+    for block in (1, 2, 4, 5):
+        envelope = TerrainEnvelope.build(terrain, block, np.float64)
+        south_up = grid[::-1]
+        for reduce, widen, values in (
+            ("max", maximum_filter, envelope.high),
+            ("min", minimum_filter, envelope.low),
+        ):
+            wide = widen(south_up, size=3, mode="nearest")
+            rows, cols = wide.shape
+            padded = np.pad(wide, ((0, (-rows) % block), (0, (-cols) % block)), mode="edge")
+            shaped = padded.reshape(padded.shape[0] // block, block, -1, block)
+            expected = getattr(shaped, reduce)(axis=(1, 3)).ravel()
+            np.testing.assert_array_equal(values[: expected.size], expected)

@@ -161,3 +161,39 @@ def test_the_demo_scenario_plans_feasibly_on_the_builtin_dem() -> None:
     straight_m = float(np.linalg.norm(problem.goal_m[:2] - problem.start_m[:2]))
     assert outcome.path_length_m > straight_m  # the threats block the straight line
     assert outcome.min_threat_clearance_m >= 0.0
+
+
+def test_a_spline_that_cuts_a_threat_falls_back(
+    problem: PlanningProblem, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import gcs_planner.planning.planner as planner_module
+    from gcs_planner.planning.smoothing import smooth_path
+
+    kinds: list[str] = []
+
+    def cutting(points: np.ndarray, step_m: float, kind: str = "cubic") -> np.ndarray:
+        kinds.append(kind)
+        if kind == "cubic":  # pretend the spline went straight through both threats
+            return smooth_path(points[[0, -1]], step_m, "none")
+        return smooth_path(points, step_m, kind)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(planner_module, "smooth_path", cutting)
+    outcome = plan(problem, PlanOptions(**SMALL))  # type: ignore[arg-type]
+    assert kinds[:2] == ["cubic", "pchip"]
+    assert outcome.feasible and outcome.min_threat_clearance_m >= 0
+
+
+def test_plan_or_invalid_turns_refusals_into_results() -> None:
+    from gcs_planner.planning.planner import plan_or_invalid
+
+    def refused() -> PlanningProblem:
+        return problem_from(scenario_data(goal={"x_m": 5000.0, "y_m": 1000.0, "agl_m": 50.0}))
+
+    outcome = plan_or_invalid(refused, PlanOptions(algorithm="cpso", seed=4))
+    assert outcome.status is PlanStatus.INVALID_GOAL and outcome.algorithm == "cpso"
+    assert "goal.x_m" in outcome.reasons[0]
+    fine = plan_or_invalid(
+        lambda: problem_from(scenario_data()), PlanOptions(particles=10, iterations=3, nodes=2)
+    )
+    assert fine.status is PlanStatus.FEASIBLE
+    assert fine.parameters["node_order"] == "along_track" and fine.parameters["particles"] == 10

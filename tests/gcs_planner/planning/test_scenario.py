@@ -61,6 +61,9 @@ def _with(path: str, value: Any) -> dict[str, Any]:
         ("terrain.grid_m", [[1.0, 2.0], [3.0]], "terrain.grid_m", "invalid_scenario"),
         ("weights.length", -1.0, "weights.length", "invalid_scenario"),
         ("start.surprise", 1, "start.surprise", "invalid_scenario"),
+        ("start.x_m", float("nan"), "start.x_m", "invalid_scenario"),
+        ("uav.max_agl_m", float("inf"), "uav.max_agl_m", "invalid_scenario"),
+        ("weights.threat", float("inf"), "weights.threat", "invalid_scenario"),
     ],
 )
 def test_refusals_name_the_field(path: str, value: Any, field: str, status: str) -> None:
@@ -97,6 +100,12 @@ def test_goal_inside_a_collision_zone_but_start_above_a_low_threat() -> None:
     )
     error = _refusal(data)
     assert (error.field, error.status) == ("goal", "invalid_goal")
+
+
+def test_infinite_threat_radius_is_refused() -> None:
+    data = scenario_data(threats=[{"x_m": 1.0, "y_m": 1.0, "radius_m": float("inf")}])
+    error = _refusal(data)
+    assert (error.field, error.reason) == ("threats[0].radius_m", "must be a finite number")
 
 
 def test_unknown_terrain_kind() -> None:

@@ -106,12 +106,14 @@ def test_chaos_init_stays_in_bounds_and_avoids_fixed_points(count: int, dims: in
 
 
 def test_chaos_sequence_follows_the_logistic_map() -> None:
-    # The recursion runs along the shorter side: across particles when they are fewer ...
-    z = ChaosInit(burn_in=0).sequence(np.random.default_rng(1), 5, 40)
+    # Each coordinate runs its own sequence across the particles of a chain.
+    z = ChaosInit(burn_in=0, chains=1).sequence(np.random.default_rng(1), 50, 10)
     np.testing.assert_allclose(z[1:], 4.0 * z[:-1] * (1.0 - z[:-1]), rtol=1e-12)
-    # ... and across each particle's coordinates otherwise.
-    z = ChaosInit(burn_in=0).sequence(np.random.default_rng(1), 50, 10)
-    np.testing.assert_allclose(z[:, 1:], 4.0 * z[:, :-1] * (1.0 - z[:, :-1]), rtol=1e-12)
+    chained = ChaosInit(burn_in=0, chains=5).sequence(np.random.default_rng(1), 50, 10)
+    runs = chained.reshape(5, 10, 10)  # 5 chains of 10 particles
+    np.testing.assert_allclose(runs[:, 1:], 4.0 * runs[:, :-1] * (1.0 - runs[:, :-1]), rtol=1e-12)
+    # Coordinates of one particle are not functions of each other.
+    assert abs(np.corrcoef(chained[:, 0], chained[:, 1])[0, 1]) < 0.5
 
 
 def test_chaos_init_recovers_from_a_fixed_point_seed() -> None:

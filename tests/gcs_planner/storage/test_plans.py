@@ -113,3 +113,12 @@ def test_restart_fails_running_requeues_queued_and_keeps_finished(plans: PlanRep
 
 def test_json_safe_keeps_finite_values() -> None:
     assert json_safe({"a": (1, 2.5, "x"), "b": None}) == {"a": [1, 2.5, "x"], "b": None}
+
+
+def test_a_late_progress_step_never_moves_progress_back(plans: PlanRepository) -> None:
+    plans.create("p1", {})
+    assert plans.update_progress("p1", 8, 8, 125.0)
+    assert not plans.update_progress("p1", 1, 8, 1000.0)
+    record = plans.get("p1")
+    assert record is not None
+    assert (record.progress_iteration, record.progress_best_cost) == (8, 125.0)
