@@ -215,17 +215,22 @@ def main() -> int:
                     for index in range(runs):
                         jobs.append((peer, size, loss, uploader, 1000 * index + size))
     started = time.monotonic()
-    with tempfile.TemporaryDirectory() as tmp, ThreadPoolExecutor(args.workers) as pool:
-        futures = {job: pool.submit(one_run, *job, Path(tmp)) for job in jobs}
-        results = {}
-        for done, (job, future) in enumerate(futures.items(), start=1):
-            results[job] = future.result()
-            elapsed_s = time.monotonic() - started
-            print(f"[{elapsed_s:6.0f} s] {done}/{len(jobs)} {job[:4]}", file=sys.stderr, flush=True)
+    results: dict[tuple[str, int, float, str, int], Run] = {}
+    clean = [job for job in jobs if job[2] == 0.0]  # timed one at a time: CPU-bound
+    lossy = [job for job in jobs if job[2] > 0.0]  # timed by the vehicle's timers: in parallel
+    with tempfile.TemporaryDirectory() as tmp:
+        for batch, workers in ((clean, 1), (lossy, args.workers)):
+            with ThreadPoolExecutor(workers) as pool:
+                futures = {job: pool.submit(one_run, *job, Path(tmp)) for job in batch}
+                for job, future in futures.items():
+                    results[job] = future.result()
+                    elapsed_s = time.monotonic() - started
+                    print(f"[{elapsed_s:5.0f} s] {len(results)}/{len(jobs)} {job[:4]}",
+                          file=sys.stderr, flush=True)  # fmt: skip
     elapsed_s = time.monotonic() - started
     print(f"Machine: {platform.platform()}, {platform.processor() or platform.machine()}, "
-          f"Python {platform.python_version()}; {len(jobs)} runs in {elapsed_s:.0f} s, "
-          f"{args.workers} at a time.\n")  # fmt: skip
+          f"Python {platform.python_version()}; {len(jobs)} runs in {elapsed_s:.0f} s "
+          f"(0 % loss one at a time, lossy runs {args.workers} at a time).\n")  # fmt: skip
     print("| peer | items | loss | ours ok | ours upload s (median) | ours total s with read-back "
           "| MAVProxy ok | MAVProxy upload s (median) |")  # fmt: skip
     print("|---|---|---|---|---|---|---|---|")

@@ -67,11 +67,11 @@ def _three_d_view(
         cols * terrain.cell_x_m, (terrain.rows - 1 - rows) * terrain.cell_y_m
     )
     surface = terrain.elevation_m[np.ix_(rows, cols)]
-    axes.plot_surface(grid_x, grid_y, surface, cmap="terrain", alpha=0.6, linewidth=0)
+    axes.plot_surface(grid_x, grid_y, surface, cmap="terrain", alpha=0.45, linewidth=0, zorder=1)
     for name, result in results.items():
         path = result.path_local
         if path.shape[0] >= 2:
-            axes.plot(path[:, 0], path[:, 1], path[:, 2], lw=2.0, label=name)
+            axes.plot(path[:, 0], path[:, 1], path[:, 2], lw=2.8, label=name, zorder=10)
     axes.set_xlabel("x (m)")
     axes.set_ylabel("y (m)")
     axes.set_zlabel("alt (m AMSL)")

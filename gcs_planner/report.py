@@ -66,6 +66,7 @@ def build_report(result: PlanResult, scenario: Scenario | None = None) -> dict[s
         "min_threat_clearance_m": _number(result.min_threat_clearance_m),
         "history": [_number(v) for v in result.history],
         "reasons": list(result.reasons),
+        "altitude_repair_m": _number(result.altitude_repair_m),
         "particles": int(result.particles),
         "iterations": int(result.iterations),
         "nodes": int(result.nodes),

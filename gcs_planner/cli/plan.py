@@ -124,6 +124,7 @@ def _write_plot(path: Path, problem: PlanningProblem, result: PlanResult) -> Non
 
 
 def run(args: argparse.Namespace) -> int:
+    exports.mission_options_from_args(args)  # refuse bad mission options before planning
     try:
         scenario, terrain = load_scenario_file(args.scenario)
         problem = PlanningProblem.from_scenario(scenario, terrain)

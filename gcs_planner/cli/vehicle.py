@@ -36,7 +36,7 @@ MISSION_TYPES = {
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     up = subparsers.add_parser("upload", help="upload a .waypoints/.plan file and verify it")
-    up.add_argument("file", type=Path, help="mission file (.waypoints or .plan)")
+    up.add_argument("file", metavar="FILE", type=Path, help="mission file (.waypoints or .plan)")
     _link_options(up)
     up.add_argument("--no-verify", action="store_true", help="skip the read-back comparison")
     up.set_defaults(handler=run_upload)

@@ -3,8 +3,9 @@
 Modules: `scenario` (pydantic models, JSON Schema), `errors` (ScenarioError), `terrain` (grid and
 bilinear heights), `problem` (validated arrays, limits), `cost` (the swarm-vectorised cost and
 the particle layout), `envelope` (conservative terrain blocks for sparse samples), `strategies`
-and `swarm` (one PSO engine, four variants), `seeds` (seed sources), `smoothing`, `feasibility`
-(dense verification), `result` and `planner` (plan()), `defaults` (the demo scenario).
+and `swarm` (one PSO engine, four variants), `threat_cost` (F2 and collision depth), `seeds` (seed
+sources), `smoothing`, `feasibility` (dense verification), `repair` (small AGL misses), `result`
+and `planner` (plan()), `defaults` (the demo scenario).
 
 Readings of the paper (with ../shared/docs/ipso-notes.md), all defaults, the paper-literal forms
 selectable where the notes say:
@@ -16,8 +17,10 @@ selectable where the notes say:
   (`learning_form="literal"` for eq. 14-15 as printed); Cauchy mutation scaled by each
   coordinate's range and decaying as exp(-beta k/T), greedy (`mutation_form="literal"` for
   eq. 19 as printed). Velocities clamped to 20 % of each range, positions clipped.
-- Beyond the paper: nodes are flown in their order along the start-goal line (`node_order`),
-  the product's ipso seeds 10 % of its swarm from a coarse search (`seeding`, off with
-  `paper_faithful=True`), and a spline that fails verification falls back to a shape-preserving
-  spline, then to the optimised polyline.
+- Beyond the paper: nodes are flown in their order along the start-goal line unless the
+  coarse route doubles back (`node_order="auto"`); the product's ipso seeds 10 % of its swarm
+  from a coarse search (`seeding`) and moves a dense path that misses the AGL band by at most
+  10 % of the band back inside it (`altitude_repair`), both off with `paper_faithful=True`; a
+  spline that fails verification falls back to a shape-preserving spline, then to the
+  optimised polyline. Nothing is reported feasible without passing the dense check.
 """

@@ -16,9 +16,10 @@ Terms, per path (start, nodes, goal) with segments j and threats k:
 - F4: `a1 * sum(turn) + a2 * sum(|climb_j - climb_{j-1}|)` (rad), turn = atan2(|a x b|, a . b)
   between consecutive horizontal projections, climb = atan2(dz, horizontal length).
 - violation (m): depth inside collision zones `max(R_k + D - d, 0)` plus AGL-band violation at
-  `samples_per_segment` interior samples of every segment (checked against a conservative
-  block envelope of the terrain, `clearance="envelope"`, or bilinear heights,
-  `clearance="exact"`). The optimiser sees
+  the free ends and `samples_per_segment` interior samples of every segment, checked against
+  a conservative multi-level block envelope of the terrain (`clearance="envelope"`, base
+  blocks of `envelope_block` sample spacings) or bilinear heights (`clearance="exact"`).
+  The threat terms are computed in `threat_cost`. The optimiser sees
   `penalty_offset + penalty_per_m * violation` on top of F when violation > 0: large, finite and
   growing with depth, so the swarm is pulled toward feasibility.
 
@@ -94,13 +95,12 @@ def order_along_track(problem: PlanningProblem, nodes: WorkArray) -> WorkArray:
 
 def auto_samples_per_segment(problem: PlanningProblem, n_nodes: int) -> int:
     """Interior clearance samples per segment during optimisation: about one every 4 cells of
-    the expected segment length, 3 or 4 (the multi-level envelope covers the gaps between
-    samples, so more samples buy little: measured on the Christmas Island and Jacksboro
-    scenarios, 4 samples plan as well as 8 and about 10 % faster)."""
+    the expected segment length, between 3 and 6 (measured on the Christmas Island and
+    Jacksboro scenarios: 6 with half-spacing envelope blocks plans best at no measurable cost)."""
     straight_m = float(np.hypot(*(problem.goal_m[:2] - problem.start_m[:2])))
     segment_m = 1.3 * straight_m / (n_nodes + 1)
     cell_m = min(problem.terrain.cell_x_m, problem.terrain.cell_y_m)
-    return int(np.clip(math.ceil(segment_m / (4.0 * cell_m)), 3, 4))
+    return int(np.clip(math.ceil(segment_m / (4.0 * cell_m)), 3, 6))
 
 
 class PathCost:
@@ -119,6 +119,7 @@ class PathCost:
         precision: Literal["float32", "float64"] = "float32",
         clearance: Literal["envelope", "exact"] = "envelope",
         node_order: NodeOrder = "along_track",
+        envelope_block: float = 0.5,
     ) -> None:
         if n_nodes < 1:
             raise ValueError("n_nodes must be at least 1")
@@ -130,6 +131,7 @@ class PathCost:
         samples = samples_per_segment or auto_samples_per_segment(problem, n_nodes)
         self.samples_per_segment = samples
         self.sample_fractions: WorkArray = (np.arange(1, samples + 1) / (samples + 1)).astype(dt)
+        self._fractions: WorkArray = (np.arange(samples + 2) / (samples + 1)).astype(dt)
         self.a1 = turn_coefficient
         self.a2 = climb_coefficient
         self.penalty_per_m = penalty_per_m
@@ -156,7 +158,7 @@ class PathCost:
         self.node_order = node_order
         spacing_m = 1.3 * straight_m / (n_nodes + 1) / (samples + 1)
         cell_m = min(terrain.cell_x_m, terrain.cell_y_m)
-        block = math.ceil(spacing_m / cell_m)
+        block = math.ceil(envelope_block * spacing_m / cell_m)
         self.envelope = terrain.derived(
             ("envelope", block, dt), lambda: TerrainEnvelope.build(terrain, block, dt)
         )
@@ -243,11 +245,14 @@ class PathCost:
         dy: WorkArray,
         dz: WorkArray,
     ) -> FloatArray:
-        """Sum of AGL-band violation (m) at the interior samples of every segment, (P,).
+        """Sum of AGL-band violation (m) at the samples of every segment, (P,).
 
-        Works on (samples, P * S) arrays; the envelope holds the band's limits per block."""
+        Samples: both ends and `samples_per_segment` interior points. With the envelope, the
+        blocks of consecutive samples cover the whole segment (the end points' blocks cover
+        the gaps next to the free nodes); the start and the goal, fixed and valid, are left out
+        (their blocks would charge every particle alike). Works on (samples, P * S) arrays."""
         count, segments = dx.shape
-        t = self.sample_fractions[:, None]
+        t = self._fractions[:, None]
         sz = t * dz.reshape(-1)
         sz += np.ascontiguousarray(z[:, :-1]).reshape(-1)
         if self.clearance == "exact":
@@ -259,12 +264,16 @@ class PathCost:
             floor = ground + self.dtype(self.problem.min_agl_m)
             ceiling = ground + self.dtype(self.problem.max_agl_m)
         else:
-            floor, ceiling = self._band.lookup_segments(x[:, :-1], y[:, :-1], dx, dy, t)
+            floor, ceiling = self._band.lookup_segments(
+                x[:, :-1], y[:, :-1], dx, dy, t, gaps=self.samples_per_segment + 1
+            )
         below = np.subtract(floor, sz, out=floor)
         np.maximum(below, 0.0, out=below)
         above = np.subtract(sz, ceiling, out=sz)
         np.maximum(above, 0.0, out=above)
         below += above
+        below[0, ::segments] = 0.0  # the start
+        below[-1, segments - 1 :: segments] = 0.0  # the goal
         return _per_path_sum(below.reshape(-1, count, segments))
 
 

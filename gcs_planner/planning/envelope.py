@@ -143,17 +143,25 @@ class TerrainEnvelope:
         return self.high.take(index), self.low.take(index)
 
     def lookup_segments(
-        self, x0_m: FloatArray, y0_m: FloatArray, dx_m: FloatArray, dy_m: FloatArray, t: FloatArray
+        self,
+        x0_m: FloatArray,
+        y0_m: FloatArray,
+        dx_m: FloatArray,
+        dy_m: FloatArray,
+        t: FloatArray,
+        gaps: int | None = None,
     ) -> tuple[FloatArray, FloatArray]:
-        """(high, low), each (s, P * S), at fractions t ((s, 1), increasing in (0, 1)) along the
+        """(high, low), each (s, P * S), at fractions t ((s, 1), increasing in [0, 1]) along the
         (P, S) segments that start at (x0, y0) and run (dx, dy), each at the level whose blocks
-        span the gap between its samples; points beyond the grid's edges are clamped."""
+        span the gap between consecutive samples (1 / `gaps` of the segment; default: t is
+        interior, s + 1 gaps); points beyond the grid's edges are clamped."""
         # Clamp both ends into the grid, so every sample lies inside it (segments are convex).
         x0 = np.clip(x0_m.reshape(-1), 0.0, self.width_m)
         y0 = np.clip(y0_m.reshape(-1), 0.0, self.height_m)
         dx = np.clip(x0_m.reshape(-1) + dx_m.reshape(-1), 0.0, self.width_m) - x0
         dy = np.clip(y0_m.reshape(-1) + dy_m.reshape(-1), 0.0, self.height_m) - y0
-        gaps = t.size + 1  # gaps between the end points and the s interior samples
+        if gaps is None:
+            gaps = t.size + 1  # t holds interior samples only: the ends make s + 1 gaps
         spans = np.maximum(np.abs(dx) * self.inv_block_x, np.abs(dy) * self.inv_block_y)
         spans *= 1.0 / gaps
         level = np.ceil(np.log2(np.maximum(spans, 1.0))).astype(np.intp)

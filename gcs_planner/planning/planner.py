@@ -12,14 +12,15 @@ import importlib
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
 from gcs_planner.planning.cost import FloatArray, NodeOrder, PathCost
 from gcs_planner.planning.errors import ScenarioError
-from gcs_planner.planning.feasibility import PathChecker
+from gcs_planner.planning.feasibility import PathCheck, PathChecker
 from gcs_planner.planning.problem import PlanningProblem
+from gcs_planner.planning.repair import repair_altitude
 from gcs_planner.planning.result import CostTerms, PlanResult, PlanStatus
 from gcs_planner.planning.seeds import SeedSource, straight_line_seeds
 from gcs_planner.planning.smoothing import SmoothingKind, smooth_path
@@ -38,10 +39,12 @@ __all__ = ["CostTerms", "PlanOptions", "PlanResult", "PlanStatus", "plan"]
 class PlanOptions:
     """What to run. `swarm` overrides any `SwarmSettings` field (w_max, cauchy_beta, ...).
 
-    `paper_faithful=True` turns off what goes beyond the paper's optimiser (the coarse-search
-    seeding); `node_order` is part of how a particle is read as a path and applies to every
-    variant alike ("as_given" flies the nodes in particle order, as a literal reading would).
-    `seed_source` replaces the coarse search (tests, benchmarks)."""
+    `paper_faithful=True` turns off what goes beyond the paper's optimiser: the coarse-search
+    seeding and the small altitude repair of the verified path. `node_order` is part of how a
+    particle is read as a path and applies to every variant alike: "along_track" sorts the
+    nodes along the start-goal line, "as_given" flies them in particle order (a literal
+    reading), "auto" sorts unless the best seed doubles back. `seed_source` replaces the coarse
+    search (tests, benchmarks)."""
 
     algorithm: str = "ipso"
     particles: int = 500
@@ -57,13 +60,21 @@ class PlanOptions:
     penalty_per_m: float = 100.0
     turn_coefficient: float = 1.0
     climb_coefficient: float = 1.0
-    node_order: NodeOrder = "along_track"
+    node_order: NodeOrder | Literal["auto"] = "auto"
+    envelope_block: float = 0.5  # envelope base block, as a share of the sample spacing
+    altitude_repair: bool | None = None  # None: on unless paper_faithful
+    repair_fraction: float = 0.1  # largest repair, as a share of the AGL band
     swarm: Mapping[str, Any] = field(default_factory=dict)
 
     def uses_seeding(self) -> bool:
         if self.seeding is not None:
             return self.seeding
         return self.algorithm == "ipso" and not self.paper_faithful
+
+    def uses_repair(self) -> bool:
+        if self.altitude_repair is not None:
+            return self.altitude_repair
+        return not self.paper_faithful
 
     def swarm_settings(self) -> SwarmSettings:
         base = SwarmSettings(particles=self.particles, iterations=self.iterations)
@@ -95,6 +106,62 @@ def default_seed_source() -> SeedSource:
     return source
 
 
+def _path_cost(problem: PlanningProblem, options: PlanOptions, order: NodeOrder) -> PathCost:
+    return PathCost(
+        problem,
+        options.nodes,
+        samples_per_segment=options.samples_per_segment,
+        turn_coefficient=options.turn_coefficient,
+        climb_coefficient=options.climb_coefficient,
+        penalty_per_m=options.penalty_per_m,
+        node_order=order,
+        envelope_block=options.envelope_block,
+    )
+
+
+def _resolve_order(
+    problem: PlanningProblem, options: PlanOptions, seeds: FloatArray | None
+) -> NodeOrder:
+    """ "auto": along the track, unless the best seed (the coarse search's route, read as given)
+    doubles back along the start-goal line: sorting would scramble that route."""
+    if options.node_order != "auto":
+        return options.node_order
+    if seeds is None or len(seeds) == 0:
+        return "along_track"
+    probe = _path_cost(problem, options, "as_given")
+    best = seeds[int(np.argmin(probe(seeds)))].reshape(-1, 3)
+    direction = problem.goal_m[:2] - problem.start_m[:2]
+    along = np.concatenate([[0.0], (best[:, :2] - problem.start_m[:2]) @ direction])
+    monotone = bool((np.diff(along) >= -1e-9 * max(1.0, float(direction @ direction))).all())
+    return "along_track" if monotone else "as_given"
+
+
+def _verified_path(
+    problem: PlanningProblem, options: PlanOptions, polyline: FloatArray
+) -> tuple[FloatArray, PathCheck, float]:
+    """The first candidate that passes the dense check: the spline, a shape-preserving spline,
+    the polyline, each also after a small altitude repair (when enabled); else the spline and
+    its failed check. Returns (path, check, metres of altitude repair)."""
+    checker = PathChecker(problem)
+    band_m = problem.max_agl_m - problem.min_agl_m
+    max_change_m = options.repair_fraction * band_m if options.uses_repair() else 0.0
+    first: tuple[FloatArray, PathCheck] | None = None
+    for kind in (options.smoothing, *FALLBACKS[options.smoothing]):
+        path = smooth_path(polyline, checker.max_step_m, kind)
+        check = checker.check(path)
+        if check.feasible:
+            return path, check, 0.0
+        if first is None:
+            first = (path, check)
+        repaired = repair_altitude(problem, path, max_change_m) if max_change_m > 0 else None
+        if repaired is not None:
+            repaired_check = checker.check(repaired[0])
+            if repaired_check.feasible:
+                return repaired[0], repaired_check, repaired[1]
+    assert first is not None
+    return first[0], first[1], 0.0
+
+
 def plan(
     problem: PlanningProblem, options: PlanOptions, progress: Progress | None = None
 ) -> PlanResult:
@@ -104,25 +171,17 @@ def plan(
     settings = options.swarm_settings()
     started = time.perf_counter()
     rng = np.random.default_rng(options.seed)
-    cost = PathCost(
-        problem,
-        options.nodes,
-        samples_per_segment=options.samples_per_segment,
-        turn_coefficient=options.turn_coefficient,
-        climb_coefficient=options.climb_coefficient,
-        penalty_per_m=options.penalty_per_m,
-        node_order=options.node_order,
-    )
     seeds: FloatArray | None = None
     if options.uses_seeding():
         count = round(options.seed_fraction * options.particles)
         if count > 0:
             source = options.seed_source or default_seed_source()
             seeds = np.asarray(source(problem, options.nodes, count, rng), dtype=np.float64)
-            if seeds.ndim != 2 or seeds.shape[1] != cost.n_dims:
+            if seeds.ndim != 2 or seeds.shape[1] != 3 * options.nodes:
                 raise ValueError(
-                    f"seed source returned shape {seeds.shape}, not (m, {cost.n_dims})"
+                    f"seed source returned shape {seeds.shape}, not (m, {3 * options.nodes})"
                 )
+    cost = _path_cost(problem, options, _resolve_order(problem, options, seeds))
     strategy = ALGORITHMS[options.algorithm](settings)
     outcome = run_swarm(
         cost,
@@ -138,18 +197,7 @@ def plan(
     terms = cost.breakdown(best)
     nodes = cost.decode(best)[0]
     polyline = np.vstack([problem.start_m, nodes, problem.goal_m])
-    checker = PathChecker(problem)
-    path = smooth_path(polyline, checker.max_step_m, options.smoothing)
-    check = checker.check(path)
-    # A spline may cut what the optimised polyline cleared: then try a shape-preserving one,
-    # then the polyline itself; the first that passes the dense check is flown.
-    for fallback_kind in FALLBACKS[options.smoothing]:
-        if check.feasible:
-            break
-        fallback = smooth_path(polyline, checker.max_step_m, fallback_kind)
-        fallback_check = checker.check(fallback)
-        if fallback_check.feasible:
-            path, check = fallback, fallback_check
+    path, check, repaired_m = _verified_path(problem, options, polyline)
     runtime_s = time.perf_counter() - started
     return PlanResult(
         status=PlanStatus.FEASIBLE if check.feasible else PlanStatus.INFEASIBLE,
@@ -165,6 +213,7 @@ def plan(
         min_threat_clearance_m=check.min_threat_clearance_m,
         history=outcome.history,
         reasons=check.reasons,
+        altitude_repair_m=repaired_m,
         particles=options.particles,
         iterations=options.iterations,
         nodes=options.nodes,
@@ -174,7 +223,7 @@ def plan(
             **dataclasses.asdict(settings),
             "paper_faithful": options.paper_faithful,
             "seed_fraction": options.seed_fraction if seeds is not None else 0.0,
-            "node_order": options.node_order,
+            "node_order": cost.node_order,
             "smoothing": options.smoothing,
             "samples_per_segment": cost.samples_per_segment,
             "penalty_per_m": cost.penalty_per_m,

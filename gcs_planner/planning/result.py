@@ -65,6 +65,7 @@ class PlanResult:
     min_threat_clearance_m: float
     history: list[float]
     reasons: list[str] = field(default_factory=list)
+    altitude_repair_m: float = 0.0  # largest vertical move of the dense path into the band
     particles: int = 0
     iterations: int = 0
     nodes: int = 0

@@ -3,13 +3,14 @@
 - Every request is answered with `MISSION_ITEM_INT`, duplicates and legacy `MISSION_REQUEST` too.
 - What the vehicle waits for is re-sent, paced for the vehicle (`Pacing`): `MISSION_COUNT` until
   the first request, the last item every `item_timeout_s` until the ACK, and in between:
-  ArduPilot (re-requests only after 1 s): the pending item, up to 3 times; PX4 (re-requests every
-  250 ms): nothing; others such as MAVSDK (restart their 0.5 s timer on any item and give up
-  after 5 requests): nothing, each item twice once loss was seen, and a restart from
-  `MISSION_COUNT` when requests stop (at most `retries` restarts).
+  ArduPilot (re-requests only after 1 s): the pending item 3 times `item_timeout_s` apart, then
+  every `timeout_s`; PX4 (re-requests every 250 ms): nothing; others such as MAVSDK (restart
+  their 0.5 s timer on any item and give up after 5 requests): nothing, each item twice once
+  loss was seen, and a restart from `MISSION_COUNT` when requests stop (at most `retries`).
 - `INVALID_SEQUENCE` is not fatal: ArduPilot sends it for a duplicate item and keeps waiting.
   In answer to a re-sent item k it means ArduPilot holds k and lost its request for k+1, so k+1
-  is sent once (ArduPilot accepts any item with the seq it waits for) instead of waiting 1 s.
+  is sent (ArduPilot accepts any item with the seq it waits for) instead of waiting 1 s; this
+  chains at most `SPECULATION_WINDOW` items past the last request, and a request resets it.
 - After the last item, ArduPilot answers nothing more once it has ACKed: if the ACK was lost and
   the vehicle stays silent for `timeout_s`, the upload ends unacknowledged and only the read-back
   can tell whether the vehicle holds the mission.
@@ -40,22 +41,24 @@ from mission.link.session import Session
 log = logging.getLogger(__name__)
 
 _REPLIES = (MissionRequestInt, MissionRequest, MissionAck)
+SPECULATION_WINDOW = 3
 
 
 @dataclass(frozen=True, slots=True)
 class Pacing:
     count_interval_s: float  # MISSION_COUNT re-send interval
-    item_resends: int  # timer re-sends of a pending (not last) item
+    item_resends: int  # timer re-sends of a pending (not last) item, `item_timeout_s` apart
+    slow_resend_s: float | None  # then keep re-sending it this far apart
     copies_under_loss: int  # copies of each answer once a re-request was seen
     restart_after_s: float | None  # restart from MISSION_COUNT after this long without requests
 
 
 def pacing_for(autopilot: int | None, policy: RetryPolicy) -> Pacing:
     if autopilot == MavAutopilot.ARDUPILOTMEGA:
-        return Pacing(policy.item_timeout_s, 3, 1, None)
+        return Pacing(policy.item_timeout_s, 3, policy.timeout_s, 1, None)
     if autopilot == MavAutopilot.PX4:
-        return Pacing(policy.item_timeout_s, 0, 1, None)
-    return Pacing(policy.timeout_s, 0, 2, 2 * policy.timeout_s)
+        return Pacing(policy.item_timeout_s, 0, None, 1, None)
+    return Pacing(policy.timeout_s, 0, None, 2, 2 * policy.timeout_s)
 
 
 def numbered(items: Sequence[MissionItem], mission_type: int) -> list[MissionItem]:
@@ -78,11 +81,13 @@ class _Upload:
         self.retries = 0
         self.restarts = 0
         self.highest = -1  # highest seq the vehicle requested so far
+        self.newest = -1  # the item the vehicle is believed to wait after (requested or inferred)
         self.last_sends = 0  # times the last item was sent
         self.acked = False
         self.armed = False  # the newest item was re-sent since the last request
         self.resends_of_seq = 0  # timer re-sends of the newest item since its request
         self.loss_seen = False
+        self.inferred = False  # newest advanced on an INVALID_SEQUENCE: counts as progress
 
     def send_item(self, seq: int) -> None:
         copies = self.pacing.copies_under_loss if self.loss_seen else 1
@@ -112,10 +117,11 @@ class _Upload:
             if now - last_progress >= policy.stall_s:
                 if self.highest < 0:
                     raise session.timeout("upload (MISSION_COUNT)", None, started)
-                raise session.timeout("upload", min(self.highest + 1, count - 1), started)
+                raise session.timeout("upload", min(self.newest + 1, count - 1), started)
             if self._should_restart(now - last_request):
-                log.debug("the vehicle stopped requesting at seq %d: restarting", self.highest + 1)
-                self.highest, self.restarts, self.loss_seen = -1, self.restarts + 1, True
+                log.debug("the vehicle stopped requesting at seq %d: restarting", self.newest + 1)
+                self.highest, self.newest, self.restarts = -1, -1, self.restarts + 1
+                self.loss_seen = True
                 last_progress = last_request = now
                 next_resend_at = now  # sends MISSION_COUNT just below
             if now >= next_resend_at:
@@ -128,6 +134,9 @@ class _Upload:
             if isinstance(msg, MissionAck):
                 if msg.mission_type == self.mission_type and self._finished_by(msg):
                     return self.retries
+                if self.inferred:
+                    self.inferred = False
+                    last_progress = clock()
                 continue
             assert isinstance(msg, MissionRequestInt | MissionRequest)
             if msg.mission_type != self.mission_type or not 0 <= msg.seq < count:
@@ -138,6 +147,9 @@ class _Upload:
                 self.loss_seen = True
             self.send_item(msg.seq)
             self.armed = False
+            if msg.seq != self.newest:
+                self.resends_of_seq = 0
+            self.newest = msg.seq
             if msg.seq > self.highest:
                 self.highest = msg.seq
                 self.resends_of_seq = 0
@@ -160,28 +172,32 @@ class _Upload:
             self.send_count()
             self.retries += 1
             return self.pacing.count_interval_s
-        is_last = self.highest == len(self.items) - 1
-        if is_last or self.resends_of_seq < self.pacing.item_resends:
-            self.send_item(self.highest)
+        is_last = self.newest == len(self.items) - 1
+        slow_s = self.pacing.slow_resend_s
+        if is_last or self.resends_of_seq < self.pacing.item_resends or slow_s is not None:
+            self.send_item(self.newest)
             self.retries += 1
             self.resends_of_seq += 1
             self.armed = True
-        return self.policy.item_timeout_s
+        if is_last or self.resends_of_seq < self.pacing.item_resends or slow_s is None:
+            return self.policy.item_timeout_s
+        return slow_s
 
     def _finished_by(self, ack: MissionAck) -> bool:
         """True when the ACK ends the upload well; raises when it ends it badly."""
         count = len(self.items)
-        all_requested = count == 0 or self.highest == count - 1
         if ack.result == MissionResult.ACCEPTED:
-            self.acked = all_requested and (count == 0 or self.last_sends > 0)
+            self.acked = count == 0 or self.last_sends > 0
             return self.acked
         if ack.result == MissionResult.INVALID_SEQUENCE:
             # In answer to a re-sent item k: the vehicle holds k, its request for k+1 was lost.
-            if self.armed and self.highest + 1 < count:
-                self.armed = False
-                self.send_item(self.highest + 1)
+            # (Chained, at most SPECULATION_WINDOW past the last request.)
+            nxt = self.newest + 1
+            if self.armed and nxt < count and nxt <= self.highest + SPECULATION_WINDOW:
+                self.newest, self.resends_of_seq, self.inferred = nxt, 0, True
+                self.send_item(nxt)
             return False
-        seq = self.highest if self.highest >= 0 else None
+        seq = self.newest if self.newest >= 0 else None
         raise upload_error(ack.result, seq)
 
 

@@ -20,6 +20,7 @@ from mission.link.messages import AUTOPILOT_COMPONENT_ID, Heartbeat, MavType, Me
 from mission.link.transport import Transport, TransportClosedError
 from mission.mock.faults import DelayLine, FaultConfig, seeded_models
 from mission.mock.profiles import profile_named
+from mission.mock.reject import parse_reject
 from mission.mock.server import MissionServer
 from mission.mock.state import load_state, save_state
 
@@ -33,8 +34,9 @@ _MAX_WAIT_S = 0.1
 class MockAutopilot:
     """A vehicle for tests and demos: `with MockAutopilot("udpin:127.0.0.1:0") as ap: ...`.
 
-    `reject` is a `MissionResult` code the vehicle refuses uploads with (NO_SPACE and DENIED
-    answer `MISSION_COUNT`, others the first item) or `mission.mock.NO_ANSWER` (silence).
+    `reject` is a `MissionResult` code (or its name, e.g. "NO_SPACE") the vehicle refuses uploads
+    with (NO_SPACE and DENIED answer `MISSION_COUNT`, others the first item), or
+    `mission.mock.NO_ANSWER` / "NO_ANSWER" (it ignores every mission message).
     `latency_ms` is added in each direction.
     """
 
@@ -50,7 +52,7 @@ class MockAutopilot:
         duplicate: float = 0.0,
         reorder: float = 0.0,
         latency_ms: float = 0,
-        reject: int | None = None,
+        reject: int | str | None = None,
         seed: int | None = None,
         transport: Transport | None = None,
     ) -> None:
@@ -65,6 +67,8 @@ class MockAutopilot:
         self.faults = FaultConfig(loss, duplicate, reorder, latency_ms)
         self.seed = seed
         self.state_path = Path(state_path) if state_path is not None else None
+        if isinstance(reject, str):
+            reject = parse_reject(reject)
         lat_deg, lon_deg, alt_m = home
         self.server = MissionServer(
             self.profile,

@@ -149,3 +149,14 @@ def test_published_schema_file_is_current() -> None:
 def test_summary_without_threats(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["plan", str(_write(tmp_path, scenario_data())), *SMALL]) == 0
     assert "no threat in the way" in capsys.readouterr().out
+
+
+def test_bad_mission_option_is_refused_before_planning(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = _write(tmp_path, _detour())
+    report = tmp_path / "report.json"
+    argv = ["plan", str(path), *SMALL, "--report", str(report), "--speed-m-s", "-3"]
+    assert main(argv) == 2
+    assert "--speed-m-s" in capsys.readouterr().err
+    assert not report.exists()  # nothing was planned

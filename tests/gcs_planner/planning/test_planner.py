@@ -197,3 +197,26 @@ def test_plan_or_invalid_turns_refusals_into_results() -> None:
     )
     assert fine.status is PlanStatus.FEASIBLE
     assert fine.parameters["node_order"] == "along_track" and fine.parameters["particles"] == 10
+
+
+def test_auto_node_order_follows_a_route_that_doubles_back() -> None:
+    problem = problem_from(scenario_data())  # start (100, 1000) -> goal (1900, 1000)
+
+    def route(forward: bool) -> object:
+        def source(p: PlanningProblem, n: int, m: int, rng: np.random.Generator) -> np.ndarray:
+            xs = np.linspace(300.0, 1700.0, n) if forward else np.linspace(1700.0, 300.0, n)
+            ys = np.full(n, 1600.0)
+            nodes = np.stack([xs, ys, np.full(n, 60.0)], axis=1).reshape(1, 3 * n)
+            return np.repeat(nodes, m, axis=0)
+
+        return source
+
+    options = {"particles": 20, "iterations": 3, "nodes": 4, "seed_fraction": 0.2}
+    forward = plan(problem, PlanOptions(seed_source=route(True), **options))  # type: ignore[arg-type]
+    assert forward.parameters["node_order"] == "along_track"
+    backward = plan(problem, PlanOptions(seed_source=route(False), **options))  # type: ignore[arg-type]
+    assert backward.parameters["node_order"] == "as_given"
+    fixed = plan(
+        problem, PlanOptions(seed_source=route(False), node_order="along_track", **options)
+    )  # type: ignore[arg-type]
+    assert fixed.parameters["node_order"] == "along_track"

@@ -262,3 +262,50 @@ def test_vehicle_going_quiet_mid_upload_times_out_at_that_seq() -> None:
         client.upload(items)
     assert err.value.phase == "upload" and err.value.seq == 3
     assert [m.seq for m in vehicle.sent_items()].count(2) > 1  # the last item was re-sent
+
+
+def test_ardupilot_lost_request_is_bridged_by_invalid_sequence() -> None:
+    """ArduPilot answers a re-sent item k with INVALID_SEQUENCE when its request for k+1 was lost:
+    the client sends k+1 at once instead of waiting for the vehicle's 1 s re-request."""
+    items = mission(4)
+    state = {"expected": 0, "dropped": False}
+
+    def ardupilot(msg: Message) -> list[Message]:
+        if isinstance(msg, MissionCount):
+            return [MissionRequest(seq=0, **to_gcs())]
+        if not isinstance(msg, MissionItemInt):
+            return []
+        if msg.seq != state["expected"]:
+            return [MissionAck(result=MissionResult.INVALID_SEQUENCE, **to_gcs())]
+        state["expected"] += 1
+        if state["expected"] == len(items):
+            return [MissionAck(result=0, **to_gcs())]
+        if state["expected"] == 2 and not state["dropped"]:
+            state["dropped"] = True
+            return []  # the request for seq 2 is lost, and never re-sent here
+        return [MissionRequest(seq=state["expected"], **to_gcs())]
+
+    vehicle = Scripted(ardupilot)
+    with vehicle as client:
+        vehicle.end.send(Heartbeat(type=2, autopilot=MavAutopilot.ARDUPILOTMEGA))
+        client.wait_heartbeat(2.0)
+        assert client.upload(items, verify=False).items_sent == 4
+    assert state["expected"] == 4
+
+
+def test_generic_vehicle_that_gives_up_is_restarted_from_count() -> None:
+    """MAVSDK gives up silently after 5 requests; the client starts over with MISSION_COUNT."""
+    items = mission(4)
+    inner = serve(items)
+    counts = []
+
+    def gives_up_once(msg: Message) -> list[Message]:
+        if isinstance(msg, MissionCount):
+            counts.append(msg)
+        if len(counts) == 1 and isinstance(msg, MissionItemInt) and msg.seq >= 1:
+            return []  # first attempt: silence after item 1
+        return inner(msg)
+
+    with Scripted(gives_up_once) as client:
+        assert client.upload(items).verified
+    assert len(counts) >= 2
