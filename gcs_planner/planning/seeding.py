@@ -250,31 +250,8 @@ def _altitudes(
     return result
 
 
-def node_altitudes_amsl(
-    problem: PlanningProblem, nodes_xy: FloatArray, margin: float = 0.1
-) -> FloatArray:
-    """(n, 2) nodes -> (n,) altitudes AMSL keeping start, nodes and goal in the AGL band (less
-    `margin` x band above and below) along every straight segment where the terrain allows it,
-    as flat as possible; where it does not (terrain relief along a segment wider than the
-    band), the middle of the conflicting limits."""
-    ground = _segment_ground(problem, nodes_xy[None, :, :])
-    result: FloatArray = _altitudes(problem, ground, margin)[0]
-    return result
-
-
-def _push_out(xy: FloatArray, discs: list[Disc]) -> FloatArray:
-    """(..., n, 2) nodes moved radially out of every disc they are in (jitter can push them in)."""
-    for disc in discs:
-        centre = np.array([disc.x_m, disc.y_m])
-        offset = xy - centre
-        dist = np.maximum(np.hypot(offset[..., 0], offset[..., 1]), 1e-9)
-        scale = np.where(dist < disc.radius_m, disc.radius_m / dist, 1.0)
-        xy = centre + offset * scale[..., None]
-    return xy
-
-
 def _clear_chords(
-    problem: PlanningProblem, xy: FloatArray, discs: list[Disc], rounds: int = 10
+    problem: PlanningProblem, xy: FloatArray, discs: list[Disc], rounds: int = 12
 ) -> FloatArray:
     """Move the (P, n, 2) nodes so that the straight segments start-nodes-goal stay out of
     `discs`: the nodes of a segment that cuts a disc are pushed away from its centre by the
@@ -298,9 +275,33 @@ def _clear_chords(
         if not deficit.any():
             break
         push = away / np.maximum(gap, 1e-9)[..., None] * deficit[..., None]
-        total = push.sum(axis=2)  # (P, segments, 2)
+        # next to the fixed start (goal) only one end moves: the closest point, at t from the
+        # start, moves t (1 - t) times as far, so that end moves 1 / t (1 / (1 - t)) as much
+        lever = np.ones_like(t)
+        lever[:, 0] = 1.0 / np.maximum(t[:, 0], 0.25)
+        lever[:, -1] = 1.0 / np.maximum(1.0 - t[:, -1], 0.25)
+        total = (push * lever[..., None]).sum(axis=2)  # (P, segments, 2)
         xy = xy + total[:, :-1] + total[:, 1:]  # node i ends segment i, starts segment i + 1
     return xy
+
+
+def _chord_deficit_m(problem: PlanningProblem, xy: FloatArray, discs: list[Disc]) -> FloatArray:
+    """(P,) how deep the straight segments start-(P, n, 2) nodes-goal cut into `discs` (m)."""
+    if not discs:
+        return np.zeros(xy.shape[0])
+    count = xy.shape[0]
+    ends = [np.broadcast_to(p[:2], (count, 1, 2)) for p in (problem.start_m, problem.goal_m)]
+    chain = np.concatenate([ends[0], xy, ends[1]], axis=1)
+    a, b = chain[:, :-1, None, :], chain[:, 1:, None, :]
+    centres = np.array([[d.x_m, d.y_m] for d in discs])
+    d = b - a
+    t = np.clip(
+        np.sum((centres - a) * d, axis=-1) / np.maximum(np.sum(d * d, axis=-1), 1e-12), 0, 1
+    )
+    gap = np.linalg.norm(a + t[..., None] * d - centres, axis=-1)
+    deficit = np.array([disc.radius_m for disc in discs]) - gap
+    result: FloatArray = np.maximum(deficit, 0.0).max(axis=(1, 2))
+    return result
 
 
 def _route_nodes(
@@ -361,10 +362,6 @@ def coarse_seed_positions(
     if not routes:  # walled in: the straight line is as good a guess as any
         line = np.vstack([problem.start_m[:2], problem.goal_m[:2]])
         routes = [DetourPath(float(np.linalg.norm(line[1] - line[0])), line)]
-    spacing_m = routes[0].length_m / (n_nodes + 1)
-    keep_out = [
-        Disc(d.x_m, d.y_m, d.radius_m + 1.0 + spacing_m**2 / (8.0 * d.radius_m)) for d in collision
-    ]
     base_xy = _route_nodes(problem, routes, n_nodes, collision)
     pick = np.arange(n_paths) % len(routes)
     xy = base_xy[pick].copy()
@@ -385,7 +382,9 @@ def coarse_seed_positions(
         normal /= np.maximum(np.linalg.norm(normal, axis=-1, keepdims=True), 1e-12)
         lateral = rng.normal(0.0, 0.05, len(jittered)) * lengths / (n_nodes + 1)
         xy[jittered] += normal * (lateral[:, None] * envelope)[..., None]
-        xy[jittered] = _clear_chords(problem, _push_out(xy[jittered], keep_out), collision)
+        xy[jittered] = _clear_chords(problem, xy[jittered], collision)
+        stuck = jittered[_chord_deficit_m(problem, xy[jittered], collision) > 1.0]
+        xy[stuck] = base_xy[pick[stuck]]  # jitter that cannot be cleared: the exact copy
     xy[..., 0] = np.clip(xy[..., 0], 0.0, terrain.width_m)
     xy[..., 1] = np.clip(xy[..., 1], 0.0, terrain.height_m)
     z, _ = _pick_altitudes(problem, xy)

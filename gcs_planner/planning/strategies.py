@@ -179,6 +179,18 @@ def cauchy(rng: np.random.Generator, shape: tuple[int, ...]) -> FloatArray:
     return result
 
 
+@dataclass(frozen=True, eq=False)  # holds arrays
+class MutationDraws:
+    """The random part of one iteration's Cauchy mutation, which never depends on the swarm.
+
+    notes form: `steps` (m, D) float64, the Cauchy steps already masked (0 where a coordinate
+    is kept) and scaled; `parents` (m,) the personal bests they mutate (target="personal"),
+    None for copies of the global best. literal form: `steps` (N, D) float64 Cauchy numbers CM."""
+
+    steps: FloatArray
+    parents: NDArray[np.intp] | None = None
+
+
 @dataclass(frozen=True)
 class CauchyMutation:
     """Cauchy mutation (eq. 19).
@@ -188,7 +200,10 @@ class CauchyMutation:
     Cauchy step on a random `rate` share of their coordinates (at least one), scaled by
     `scale * (upper - lower) * exp(-beta k / T)`; a mutant replaces what it came from only
     when it is better (greedy). form="literal": every particle's new position becomes
-    X + X * CM * exp((1 - k) beta) (k counted from 1) before it is evaluated."""
+    X + X * CM * exp((1 - k) beta) (k counted from 1) before it is evaluated.
+
+    `draw` makes all of an iteration's random draws up front (the engine draws them one
+    iteration ahead); `apply_notes` / `apply_literal` then use them."""
 
     form: Literal["notes", "literal"] = "notes"
     scale: float = 0.05
@@ -204,11 +219,79 @@ class CauchyMutation:
             return math.exp((1.0 - max(k, 1.0)) * self.beta)
         return self.scale * math.exp(-self.beta * k / total)
 
+    def mutant_count(self, particles: int) -> int:
+        """Mutants evaluated per iteration (notes form; 0 for the literal form)."""
+        if self.form == "literal":
+            return 0
+        return min(self.mutants, particles) if self.target == "personal" else self.mutants
+
+    def draw(
+        self,
+        rng: np.random.Generator,
+        k: float,
+        total: float,
+        lower: FloatArray,
+        upper: FloatArray,
+        particles: int,
+    ) -> MutationDraws:
+        """Iteration k's draws for a swarm of `particles` in the (D,) box [lower, upper]."""
+        dims = lower.size
+        if self.form == "literal":
+            return MutationDraws(cauchy(rng, (particles, dims)))
+        parents = None
+        if self.target == "personal":
+            parents = rng.choice(particles, self.mutant_count(particles), replace=False)
+        steps = self.masked_steps(rng, self.mutant_count(particles), k, total, lower, upper)
+        return MutationDraws(steps, parents)
+
+    def masked_steps(
+        self,
+        rng: np.random.Generator,
+        count: int,
+        k: float,
+        total: float,
+        lower: FloatArray,
+        upper: FloatArray,
+    ) -> FloatArray:
+        """(count, D) scaled Cauchy steps, 0 outside a random `rate` share of each row's
+        coordinates (at least one per row)."""
+        dims = lower.size
+        mask = rng.random((count, dims)) < self.rate
+        mask[np.arange(count), rng.integers(0, dims, count)] = True
+        step = cauchy(rng, (count, dims)) * (upper - lower) * self.step_scale(k, total)
+        result: FloatArray = np.where(mask, step, 0.0)
+        return result
+
+    def apply_notes(
+        self,
+        parents: NDArray[np.floating],
+        steps: FloatArray,
+        lower: FloatArray,
+        upper: FloatArray,
+        out: NDArray[np.floating] | None = None,
+    ) -> NDArray[np.floating]:
+        """Mutants: `parents` ((m, D), or (D,) for copies of one parent) plus the (m, D) steps
+        in float64, clipped to the bounds; written into `out` ((m, D), any float dtype) if
+        given."""
+        mutants: FloatArray = np.add(parents, steps, dtype=np.float64)
+        np.maximum(mutants, lower, out=mutants)
+        np.minimum(mutants, upper, out=mutants)
+        if out is None:
+            return mutants
+        out[...] = mutants
+        return out
+
+    def apply_literal(
+        self, positions: NDArray[np.floating], numbers: FloatArray, k: float, total: float
+    ) -> None:
+        """The literal eq. 19 on every particle, in place, with the (N, D) Cauchy `numbers`."""
+        positions += positions * numbers * self.step_scale(k, total)
+
     def literal_positions(
         self, positions: FloatArray, k: float, total: float, rng: np.random.Generator
     ) -> None:
         """Apply the literal eq. 19 to every particle, in place."""
-        positions += positions * cauchy(rng, positions.shape) * self.step_scale(k, total)
+        self.apply_literal(positions, cauchy(rng, positions.shape), k, total)
 
     def mutate(
         self,
@@ -220,12 +303,8 @@ class CauchyMutation:
         rng: np.random.Generator,
     ) -> FloatArray:
         """(m, D) Cauchy mutants of the (m, D) parents, clipped to the bounds."""
-        count, dims = parents.shape
-        mask = rng.random((count, dims)) < self.rate
-        mask[np.arange(count), rng.integers(0, dims, count)] = True
-        step = cauchy(rng, (count, dims)) * (upper - lower) * self.step_scale(k, total)
-        result: FloatArray = np.clip(parents + np.where(mask, step, 0.0), lower, upper)
-        return result
+        steps = self.masked_steps(rng, parents.shape[0], k, total, lower, upper)
+        return np.asarray(self.apply_notes(parents, steps, lower, upper), dtype=np.float64)
 
     def best_mutants(
         self,

@@ -13,6 +13,11 @@ The particle layout and search bounds are those of `gcs_planner.planning.cost` (
 node: x_m, y_m, AGL height). Velocities are clamped to `velocity_fraction` of each coordinate's
 range, positions to the bounds. Every random draw comes from the `np.random.Generator` passed in,
 so a seed reproduces a run bit for bit.
+
+Speed: the state lives in preallocated (N, D) arrays updated in place (bounds, velocity limits
+and the global best held as full (N, D) arrays, so no operation broadcasts); the swarm and its
+mutants share one (N + m, D) buffer that is the cost's input; r1 and r2 are drawn (float32)
+into one reused (2, N, D) buffer; the schedules are computed once per run.
 """
 
 from __future__ import annotations
@@ -151,6 +156,44 @@ def _inner_bounds(
     return low, high
 
 
+class _Leader:
+    """The global best (D,) and its cost; `rows` is the best repeated for each of the N
+    particles (refreshed only when the best moves)."""
+
+    def __init__(self, best: NDArray[Any], value: float, shape: tuple[int, int]) -> None:
+        self.best, self.value = best, value
+        self._rows = np.empty(shape, best.dtype)
+        self._stale = True
+
+    def offer(self, candidate: NDArray[Any], value: float) -> None:
+        if value < self.value:
+            self.best, self.value = candidate.copy(), value
+            self._stale = True
+
+    @property
+    def rows(self) -> NDArray[Any]:
+        if self._stale:
+            self._rows[...] = self.best
+            self._stale = False
+        return self._rows
+
+
+def _accept_mutants(
+    mutants: NDArray[Any],
+    mutant_values: FloatArray,
+    parents: NDArray[np.intp] | None,
+    best_positions: NDArray[Any],
+    best_values: FloatArray,
+) -> None:
+    """Greedy replacement of the personal bests the (m, D) mutants came from (target
+    "personal"; copies of the global best only compete for the global best)."""
+    if parents is None:
+        return
+    better = mutant_values < best_values[parents]
+    best_positions[parents[better]] = mutants[better]
+    best_values[parents[better]] = mutant_values[better]
+
+
 def run_swarm(
     cost: CostFunction,
     lower: FloatArray,
@@ -165,88 +208,82 @@ def run_swarm(
     """Minimise `cost` ((N, D) -> (N,)) over the box [lower, upper] (each (D,)).
 
     The swarm's state is float32 (`settings.precision`), and so are the positions `cost`
-    receives. `seed_positions` ((m, D), m <= N) replace the first m initial particles.
+    receives (the swarm and its Cauchy mutants in one (N + m, D) call; `cost` must not
+    modify them). `seed_positions` ((m, D), m <= N) replace the first m initial particles.
     `progress(iteration, iterations, best_cost)` is called after every iteration; whatever it
     raises propagates (that is how a caller cancels)."""
     count, total = settings.particles, settings.iterations
     if count < 1 or total < 1:
         raise ValueError("particles and iterations must be at least 1")
     dt = np.float32 if settings.precision == "float32" else np.float64
-    low, high = _inner_bounds(lower, upper, dt)
-    v_max: NDArray[Any] = (settings.velocity_fraction * (upper - lower)).astype(dt)
-    positions: NDArray[Any] = strategy.initializer(rng, lower, upper, count).astype(dt)
+    mutation = strategy.mutation
+    extra = mutation.mutant_count(count) if mutation is not None else 0
+    batch: NDArray[Any] = np.empty((count + extra, lower.size), dt)  # swarm, then mutants
+    positions = batch[:count]
+    positions[...] = strategy.initializer(rng, lower, upper, count)
     if seed_positions is not None and len(seed_positions):
         seeds = np.clip(np.asarray(seed_positions, dtype=np.float64)[:count], lower, upper)
         positions[: len(seeds)] = seeds
+    # Bounds as full (N, D) arrays: element-wise ops without broadcasting are about 2x faster.
+    low, high = (
+        np.broadcast_to(b, positions.shape).copy() for b in _inner_bounds(lower, upper, dt)
+    )
     np.clip(positions, low, high, out=positions)
+    v_max: NDArray[Any] = (settings.velocity_fraction * (upper - lower)).astype(dt)
     velocities: NDArray[Any] = rng.random(positions.shape, dtype=dt)
     velocities *= 2.0
     velocities -= 1.0
     velocities *= v_max * dt(settings.initial_velocity_fraction)
+    v_high = np.broadcast_to(v_max, positions.shape).copy()
+    v_low = -v_high
     values = np.asarray(cost(positions), dtype=np.float64)
-    evaluations = count
     best_positions = positions.copy()
     best_values = values.copy()
     leader = int(np.argmin(best_values))
-    global_best = best_positions[leader].copy()
-    global_value = float(best_values[leader])
+    state = _Leader(best_positions[leader].copy(), float(best_values[leader]), positions.shape)
     history: list[float] = []
-    mutation = strategy.mutation
+    inertia = [strategy.inertia(k, total) for k in range(total)]
+    learning = [strategy.learning(k, total) for k in range(total)]
     buffer = np.empty_like(positions)
+    scaled = np.empty((2, *positions.shape), dt)  # c1 r1 and c2 r2
     for k in range(total):
-        w = strategy.inertia(k, total)
-        c1, c2 = strategy.learning(k, total)
-        r = rng.random((2, *positions.shape), dtype=dt)
-        velocities *= w
-        r[0] *= c1
+        rng.random(out=scaled, dtype=dt)
+        scaled[0] *= learning[k][0]
+        scaled[1] *= learning[k][1]
+        mutated = mutation.draw(rng, k, total, lower, upper, count) if mutation else None
+        velocities *= inertia[k]
         np.subtract(best_positions, positions, out=buffer)
-        buffer *= r[0]
+        buffer *= scaled[0]
         velocities += buffer
-        r[1] *= c2
-        np.subtract(global_best, positions, out=buffer)
-        buffer *= r[1]
+        np.subtract(state.rows, positions, out=buffer)
+        buffer *= scaled[1]
         velocities += buffer
-        np.minimum(velocities, v_max, out=velocities)
-        np.maximum(velocities, -v_max, out=velocities)
+        np.minimum(velocities, v_high, out=velocities)
+        np.maximum(velocities, v_low, out=velocities)
         positions += velocities
-        if mutation is not None and mutation.form == "literal":
-            mutation.literal_positions(positions, k + 1, total, rng)
+        parents = mutated.parents if mutated is not None else None
+        if mutation is not None and mutated is not None and mutation.form == "literal":
+            mutation.apply_literal(positions, mutated.steps, k + 1, total)
         np.minimum(positions, high, out=positions)
         np.maximum(positions, low, out=positions)
-        mutants = None
-        parents = None
-        if mutation is not None and mutation.form == "notes":
-            # Cauchy mutants, evaluated in the same call as the swarm.
-            if mutation.target == "personal":
-                parents = rng.choice(count, min(mutation.mutants, count), replace=False)
-                base = best_positions[parents].astype(np.float64)
-            else:
-                parents = None
-                base = np.tile(global_best.astype(np.float64), (mutation.mutants, 1))
-            mutants = mutation.mutate(base, k, total, lower, upper, rng).astype(dt)
-            batch_values = np.asarray(cost(np.concatenate([positions, mutants])), np.float64)
-            values, mutant_values = batch_values[:count], batch_values[count:]
-            evaluations += count + len(mutants)
-        else:
-            values = np.asarray(cost(positions), dtype=np.float64)
-            evaluations += count
-        improved = values < best_values
-        np.copyto(best_positions, positions, where=improved[:, None])
-        np.copyto(best_values, values, where=improved)
-        if mutants is not None and parents is not None:
-            better = mutant_values < best_values[parents]
-            best_positions[parents[better]] = mutants[better]
-            best_values[parents[better]] = mutant_values[better]
+        if extra and mutation is not None and mutated is not None:
+            base = best_positions[parents] if parents is not None else state.best
+            mutation.apply_notes(base, mutated.steps, lower, upper, out=batch[count:])
+        batch_values = np.asarray(cost(batch), dtype=np.float64)
+        values = batch_values[:count]
+        improved = np.flatnonzero(values < best_values)
+        best_positions[improved] = positions[improved]
+        best_values[improved] = values[improved]
+        if extra:
+            mutant_values = batch_values[count:]
+            _accept_mutants(batch[count:], mutant_values, parents, best_positions, best_values)
         leader = int(np.argmin(best_values))
-        if best_values[leader] < global_value:
-            global_value = float(best_values[leader])
-            global_best = best_positions[leader].copy()
-        if mutants is not None and parents is None:
-            pick = int(np.argmin(mutant_values))
-            if mutant_values[pick] < global_value:
-                global_value = float(mutant_values[pick])
-                global_best = mutants[pick].copy()
-        history.append(global_value)
+        state.offer(best_positions[leader], float(best_values[leader]))
+        if extra and parents is None:
+            pick = int(np.argmin(batch_values[count:]))
+            state.offer(batch[count + pick], float(batch_values[count + pick]))
+        history.append(state.value)
         if progress is not None:
-            progress(k + 1, total, global_value)
-    return SwarmResult(global_best.astype(np.float64), global_value, history, evaluations)
+            progress(k + 1, total, state.value)
+    evaluations = (count + extra) * total + count
+    return SwarmResult(state.best.astype(np.float64), state.value, history, evaluations)

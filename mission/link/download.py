@@ -10,6 +10,7 @@ from __future__ import annotations
 from mission.items import MissionItem
 from mission.link.errors import MissionClearError, MissionDownloadError, MissionLinkError
 from mission.link.messages import (
+    MavAutopilot,
     Message,
     MissionAck,
     MissionClearAll,
@@ -55,6 +56,7 @@ def _control_exchange(
     raise session.timeout(phase, wanted_seq, started)
 
 
+ARDUPILOT_WINDOW = 4  # download requests outstanding at once (ArduPilot only)
 # ACKs that can arrive late from an earlier upload and say nothing about this download.
 _NOT_FATAL = (MissionResult.ACCEPTED, MissionResult.INVALID_SEQUENCE)
 
@@ -84,33 +86,56 @@ def download_items(
 def _fetch_items(
     session: Session, mission_type: int, count: int, policy: RetryPolicy
 ) -> tuple[list[MissionItem], int, MissionLinkError | None]:
-    """Items 0..count-1 one by one: (items, re-sends, why it stopped early or None)."""
-    items: list[MissionItem] = []
+    """Items 0..count-1: (items, re-sends, why it stopped early or None).
+
+    Up to `window` requests are outstanding (ArduPilot answers any seq in any order; PX4 and
+    MAVSDK want them one by one); each is re-sent after `item_timeout_s`.
+    """
+    window = ARDUPILOT_WINDOW if session.autopilot == MavAutopilot.ARDUPILOTMEGA else 1
+    got: dict[int, MissionItem] = {}
+    requested_at: dict[int, float] = {}
     clock = session.clock
     restart_s = min(max(8 * policy.item_timeout_s, policy.timeout_s), policy.stall_s)
-    retries = 0
+    retries = first_missing = 0
     started = last_progress = clock()
-    while len(items) < count:
-        seq = len(items)
-        session.send(MissionRequestInt(seq=seq, mission_type=mission_type))
-        deadline = min(clock() + policy.item_timeout_s, last_progress + restart_s)
-        while len(items) == seq:
-            msg = session.recv_reply(deadline, (MissionItemInt, MissionAck))
-            if msg is None:
-                break
-            if isinstance(msg, MissionAck):
-                if msg.mission_type == mission_type and msg.result not in _NOT_FATAL:
-                    return items, retries, MissionDownloadError(msg.result, seq)
-                continue
-            assert isinstance(msg, MissionItemInt)
-            if msg.seq == seq and msg.mission_type == mission_type:
-                items.append(msg.item)
-                last_progress = clock()
-        if len(items) == seq:
-            if clock() - last_progress >= restart_s:
-                return items, retries, session.timeout("download", seq, started)
-            retries += 1
-    return items, retries, None
+    while first_missing < count:
+        now = clock()
+        if now - last_progress >= restart_s:
+            done = [got[seq] for seq in range(first_missing)]
+            return done, retries, session.timeout("download", first_missing, started)
+        for seq in range(first_missing, min(count, first_missing + window)):
+            asked = requested_at.get(seq)
+            if seq not in got and (asked is None or now - asked >= policy.item_timeout_s):
+                retries += asked is not None
+                session.send(MissionRequestInt(seq=seq, mission_type=mission_type))
+                requested_at[seq] = now
+        pending = [
+            requested_at[s]
+            for s in range(first_missing, first_missing + window)
+            if s in requested_at and s not in got
+        ]
+        deadline = min([*(t + policy.item_timeout_s for t in pending), last_progress + restart_s])
+        msg = session.recv_reply(deadline, (MissionItemInt, MissionAck))
+        if isinstance(msg, MissionAck):
+            if msg.mission_type == mission_type and msg.result not in _NOT_FATAL:
+                done = [got[seq] for seq in range(first_missing)]
+                return done, retries, MissionDownloadError(msg.result, first_missing)
+        elif isinstance(msg, MissionItemInt) and _wanted(msg, mission_type, requested_at, got):
+            got[msg.seq] = msg.item
+            last_progress = clock()
+            while first_missing in got:
+                first_missing += 1
+    return [got[seq] for seq in range(count)], retries, None
+
+
+def _wanted(
+    msg: MissionItemInt,
+    mission_type: int,
+    requested_at: dict[int, float],
+    got: dict[int, MissionItem],
+) -> bool:
+    """An item we asked for and do not have yet."""
+    return msg.mission_type == mission_type and msg.seq in requested_at and msg.seq not in got
 
 
 def _request_count(session: Session, mission_type: int, policy: RetryPolicy) -> tuple[int, int]:

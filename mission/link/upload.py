@@ -1,11 +1,12 @@
 """The GCS side of a mission upload: `MISSION_COUNT`, answer every request, wait for the ACK.
 
 - Every request is answered with `MISSION_ITEM_INT`, duplicates and legacy `MISSION_REQUEST` too.
-- What the vehicle waits for is re-sent, paced for the vehicle (`Pacing`): `MISSION_COUNT` until
-  the first request, the last item every `item_timeout_s` until the ACK, and in between:
-  ArduPilot (re-requests only after 1 s): the pending item 3 times `item_timeout_s` apart, then
-  every `timeout_s`; PX4 (re-requests every 250 ms): nothing; others such as MAVSDK (restart
-  their 0.5 s timer on any item and give up after 5 requests): nothing, each item twice once
+- What the vehicle waits for is re-sent, paced for the vehicle (`Pacing`):
+  `MISSION_COUNT` until the first request (every `item_timeout_s`; twice that to others), and
+  the last item every `item_timeout_s` until the ACK. The items in between: to ArduPilot
+  (re-requests only after 1 s) the pending item 3 times `item_timeout_s` apart, then every
+  `timeout_s`; to PX4 (re-requests every 250 ms) nothing; to others such as MAVSDK (restart
+  their 0.5 s timer on any item, give up after 5 requests) nothing, but each item twice once
   loss was seen, and a restart from `MISSION_COUNT` when requests stop (at most `retries`).
 - `INVALID_SEQUENCE` is not fatal: ArduPilot sends it for a duplicate item and keeps waiting.
   In answer to a re-sent item k it means ArduPilot holds k and lost its request for k+1, so k+1
@@ -54,11 +55,17 @@ class Pacing:
 
 
 def pacing_for(autopilot: int | None, policy: RetryPolicy) -> Pacing:
+    """How to re-send to this kind of vehicle (its heartbeat's `MAV_AUTOPILOT`)."""
+    fast_s = policy.item_timeout_s
     if autopilot == MavAutopilot.ARDUPILOTMEGA:
-        return Pacing(policy.item_timeout_s, 3, policy.timeout_s, 1, None)
+        return Pacing(fast_s, item_resends=3, slow_resend_s=policy.timeout_s, copies_under_loss=1,
+                      restart_after_s=None)  # fmt: skip
     if autopilot == MavAutopilot.PX4:
-        return Pacing(policy.item_timeout_s, 0, None, 1, None)
-    return Pacing(policy.timeout_s, 0, None, 2, 2 * policy.timeout_s)
+        return Pacing(fast_s, item_resends=0, slow_resend_s=None, copies_under_loss=1,
+                      restart_after_s=None)  # fmt: skip
+    # MAVSDK answers a repeated MISSION_COUNT with a BUSY event to its application: not too often.
+    return Pacing(2 * fast_s, item_resends=0, slow_resend_s=None, copies_under_loss=2,
+                  restart_after_s=2 * policy.timeout_s)  # fmt: skip
 
 
 def numbered(items: Sequence[MissionItem], mission_type: int) -> list[MissionItem]:

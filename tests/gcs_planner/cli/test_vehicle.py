@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import selectors
 import signal
@@ -13,7 +14,7 @@ import pytest
 
 from gcs_planner.cli.main import main
 from mission.formats import load_mission_file, write_waypoints
-from mission.items import Frame, MissionItem
+from mission.items import Frame, MissionItem, MissionType
 from mission.link.compare import mission_differences
 from mission.mock import NO_ANSWER, MockAutopilot
 
@@ -176,3 +177,14 @@ def test_mock_loads_its_state_file_at_start(tmp_path: Path) -> None:
         out = tmp_path / "back.waypoints"
         assert main(["download", "--connect", autopilot.connect_url, "--out", str(out)]) == 0
     assert mission_differences(mission(4), load_mission_file(out)) == []
+
+
+def test_fence_upload_goes_to_the_fence_list(tmp_path: Path) -> None:
+    fence = [dataclasses.replace(item, command=5003) for item in mission(4)]
+    path = tmp_path / "fence.waypoints"
+    path.write_text(write_waypoints(fence))
+    with MockAutopilot("udpin:127.0.0.1:0") as autopilot:
+        argv = ["upload", str(path), "--connect", autopilot.connect_url, "--mission-type", "fence"]
+        assert main(argv) == 0
+        assert [i.command for i in autopilot.mission(MissionType.FENCE)] == [5003] * 4
+        assert autopilot.mission() == []

@@ -7,6 +7,8 @@ from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from gcs_planner.planning.cost import PathCost, nodes_amsl, search_bounds
 from gcs_planner.planning.feasibility import PathChecker
@@ -134,6 +136,8 @@ def test_resample_by_arc_length_is_even() -> None:
     line = np.array([[0.0, 0.0], [300.0, 0.0], [300.0, 100.0]])
     nodes = resample_by_arc_length(line, 3)
     assert np.allclose(nodes, [[100.0, 0.0], [200.0, 0.0], [300.0, 0.0]])
+    shifted = resample_by_arc_length(line, 3, shift=0.5)
+    assert np.allclose(shifted, [[150.0, 0.0], [250.0, 0.0], [300.0, 50.0]])
 
 
 def test_bound_is_straight_without_blocking_threats_and_ignores_overflyable_ones() -> None:
@@ -158,3 +162,81 @@ def test_seeded_ipso_starts_feasible_where_the_line_is_blocked() -> None:
     assert seeded.feasible
     assert seeded.path_length_m <= 1.05 * problem_bound(problem).length_m
     assert math.isfinite(seeded.cost.total if seeded.cost else math.inf)
+
+
+def test_walled_in_goal_falls_back_to_the_straight_line() -> None:
+    ring = [
+        _threat(3700.0 + 350.0 * math.cos(a), 2000.0 + 350.0 * math.sin(a), 160.0)
+        for a in np.linspace(0.0, 2.0 * math.pi, 10, endpoint=False)
+    ]
+    problem = _problem(ring)
+    assert math.isinf(problem_bound(problem).length_m)
+    seeds = coarse_seed_positions(problem, 6, 4, np.random.default_rng(0))
+    assert seeds.shape == (4, 18) and np.isfinite(seeds).all()
+
+
+FLAT = {"grid_m": [[50.0] * 9 for _ in range(9)], "cell_size_m": 500.0}
+
+
+@settings(max_examples=20, deadline=None)
+@given(
+    st.lists(
+        st.tuples(st.floats(800.0, 3200.0), st.floats(800.0, 3200.0), st.floats(50.0, 400.0)),
+        min_size=1,
+        max_size=5,
+    ),
+    st.integers(0, 2**32 - 1),
+    st.integers(6, 12),  # few long chords can be pinned between two discs
+)
+def test_seeds_stay_in_bounds_and_out_of_collision_zones(
+    threats: list[tuple[float, float, float]], seed: int, n_nodes: int
+) -> None:
+    clear = [
+        (x, y, r)
+        for x, y, r in threats
+        if math.hypot(x - 300.0, y - 2000.0) > r + 6.0
+        and math.hypot(x - 3700.0, y - 2000.0) > r + 6.0
+    ]
+    if not clear:
+        return
+    problem = _problem([_threat(x, y, r) for x, y, r in clear], FLAT)
+    if math.isinf(problem_bound(problem).length_m):
+        return
+    seeds = coarse_seed_positions(problem, n_nodes, 12, np.random.default_rng(seed))
+    assert seeds.shape == (12, 3 * n_nodes)
+    lower, upper = search_bounds(problem, n_nodes)
+    assert np.all(seeds >= lower) and np.all(seeds <= upper)
+    inside_grid = [
+        p
+        for p in seeds
+        if np.all((p[0::3] > 0) & (p[0::3] < 4000) & (p[1::3] > 0) & (p[1::3] < 4000))
+    ]
+    for particle in inside_grid:  # nodes clipped to the grid edge may cut a disc there
+        # a chord pinched between two close discs may stay a few metres inside (the swarm's
+        # penalty handles that); a disc that the routes ignored would be cut by ~its radius
+        assert _min_clearance_m(problem, _polyline(problem, particle)) > -10.0
+
+
+def test_seeds_overfly_a_low_threat_high_enough_or_go_around_it() -> None:
+    flat = {"grid_m": [[50.0] * 9 for _ in range(9)], "cell_size_m": 500.0}
+    problem = _problem([_threat(2000.0, 2000.0, 400.0, top_m=200.0)], flat)  # band to 300 m
+    assert problem_discs(problem) == []  # the bound flies over it
+    seeds = coarse_seed_positions(problem, 10, 8, np.random.default_rng(0))
+    clearances = []
+    for particle in seeds:
+        polyline = _polyline(problem, particle)
+        dense = densify(polyline, 5.0)
+        inside = np.hypot(dense[:, 0] - 2000.0, dense[:, 1] - 2000.0) < 405.0
+        # over the disc the path keeps above top + D, so the cost's clear rule applies
+        assert np.all(dense[inside, 2] >= 205.0 - 1e-6)
+        clearances.append(_min_clearance_m(problem, polyline))
+    assert min(clearances) < -300.0  # straight over the threat
+    assert max(clearances) > 0.0  # around it
+
+
+def test_start_inside_an_overflown_threat_is_seeded() -> None:
+    flat = {"grid_m": [[50.0] * 9 for _ in range(9)], "cell_size_m": 500.0}
+    # the start (150 m AGL = 200 m AMSL) is over a threat whose top is 150 m: above top + D
+    problem = _problem([_threat(400.0, 2000.0, 300.0, top_m=150.0)], flat)
+    seeds = coarse_seed_positions(problem, 6, 5, np.random.default_rng(0))
+    assert seeds.shape == (5, 18) and np.isfinite(seeds).all()

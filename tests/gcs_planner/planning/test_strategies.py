@@ -151,3 +151,34 @@ def test_literal_mutation_scales_by_the_coordinate() -> None:
     positions = np.zeros((4, 5))
     mutation.literal_positions(positions, 1, T, np.random.default_rng(0))
     assert (positions == 0).all()  # X + X * CM * ... leaves the origin where it is
+
+
+def test_drawn_ahead_mutation_equals_drawing_while_mutating() -> None:
+    """`draw` then `apply_notes` (how the engine mutates) is `mutate` with the same numbers."""
+    mutation = CauchyMutation(mutants=7, rate=0.2)
+    lower, upper = np.zeros(9), np.full(9, 100.0)
+    best = np.linspace(1.0, 99.0, 9)
+    drawn = mutation.draw(np.random.default_rng(4), 10, T, lower, upper, particles=50)
+    assert drawn.parents is None and drawn.steps.shape == (7, 9)
+    direct = mutation.best_mutants(best, 10, T, lower, upper, np.random.default_rng(4))
+    np.testing.assert_array_equal(mutation.apply_notes(best, drawn.steps, lower, upper), direct)
+    into = np.empty((7, 9), np.float32)
+    mutation.apply_notes(best, drawn.steps, lower, upper, out=into)
+    np.testing.assert_array_equal(into, direct.astype(np.float32))
+
+
+def test_personal_mutation_draws_distinct_parents() -> None:
+    mutation = CauchyMutation(mutants=30, target="personal")
+    lower, upper = np.zeros(4), np.ones(4)
+    drawn = mutation.draw(np.random.default_rng(5), 0, T, lower, upper, particles=12)
+    assert drawn.parents is not None
+    assert sorted(drawn.parents.tolist()) == list(range(12))  # capped at the swarm's size
+    assert mutation.mutant_count(12) == 12 and drawn.steps.shape == (12, 4)
+
+
+def test_literal_mutation_draws_one_cauchy_number_per_coordinate() -> None:
+    mutation = CauchyMutation(form="literal")
+    lower, upper = np.zeros(3), np.ones(3)
+    drawn = mutation.draw(np.random.default_rng(6), 1, T, lower, upper, particles=5)
+    np.testing.assert_array_equal(drawn.steps, cauchy(np.random.default_rng(6), (5, 3)))
+    assert mutation.mutant_count(5) == 0

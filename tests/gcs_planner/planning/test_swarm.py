@@ -122,3 +122,23 @@ def test_empty_budget_is_refused() -> None:
         run_swarm(
             sphere, LOWER, UPPER, ALGORITHMS["pso"](options), options, np.random.default_rng(0)
         )
+
+
+def test_the_cost_sees_the_swarm_and_its_mutants_in_one_float32_batch() -> None:
+    shapes: list[tuple[tuple[int, ...], np.dtype[np.generic]]] = []
+
+    def recording(positions: np.ndarray) -> np.ndarray:
+        shapes.append((positions.shape, positions.dtype))
+        return sphere(positions)
+
+    options = SwarmSettings(particles=12, iterations=3, cauchy_mutants=4)
+    run_swarm(
+        recording, LOWER, UPPER, ALGORITHMS["ipso"](options), options, np.random.default_rng(0)
+    )
+    assert shapes == [((12, 6), np.dtype(np.float32))] + [((16, 6), np.dtype(np.float32))] * 3
+
+
+def test_zero_mutants_is_plain_ipso_without_mutant_evaluations() -> None:
+    result = _run("ipso", cauchy_mutants=0)
+    assert result.evaluations == 40 + 60 * 40
+    assert np.isfinite(result.best_cost)

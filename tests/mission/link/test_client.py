@@ -309,3 +309,22 @@ def test_generic_vehicle_that_gives_up_is_restarted_from_count() -> None:
     with Scripted(gives_up_once) as client:
         assert client.upload(items).verified
     assert len(counts) >= 2
+
+
+@pytest.mark.parametrize("profile", ["ardupilot", "px4"])
+def test_empty_upload_clears_the_mission(profile: str) -> None:
+    with mock_client(profile) as (client, autopilot):
+        client.upload(mission(3))
+        result = client.upload([])
+        assert result.verified and result.items_sent == 0
+        assert autopilot.mission() == []
+
+
+def test_target_component_0_locks_onto_the_component_that_answers() -> None:
+    items = mission(3)
+    vehicle = Scripted(serve(items), ids=(1, 191))
+    with vehicle:
+        client = MissionClient(vehicle.gcs_end, target_system=1, target_component=0, policy=FAST)
+        assert client.upload(items).verified
+        assert client.session.reply_component == 191
+    assert all(m.target_component == 0 for m in vehicle.received if isinstance(m, MissionCount))

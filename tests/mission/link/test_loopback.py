@@ -151,3 +151,13 @@ def test_silent_vehicle_fails_within_the_configured_time() -> None:
             client.upload(small_mission(5))
     assert "MISSION_COUNT" in err.value.phase
     assert 0.6 <= err.value.waited_s < 2.0
+
+
+@pytest.mark.parametrize("profile", ["ardupilot", "px4"])
+def test_latency_and_loss_together_still_verify(profile: str) -> None:
+    items = small_mission(6)
+    faults = {"loss": 0.1, "latency_ms": 40, "seed": 11}
+    with MockAutopilot("udpin:127.0.0.1:0", profile=profile, **faults) as autopilot:  # type: ignore[arg-type]
+        with client_for(autopilot) as client:
+            assert client.upload(items).verified
+        assert autopilot.mission() == items
