@@ -43,7 +43,7 @@ from mission.mock import MockAutopilot
 SIZES = (10, 32, 100, 300)
 LOSSES = (0.0, 0.1, 0.2, 0.3)
 PEERS = ("mock-ardupilot", "mock-px4", "mavsdk")
-RUNS = {10: 4, 32: 3, 100: 2, 300: 1}
+RUNS = {10: 8, 32: 4, 100: 2, 300: 1}
 MAVPROXY = Path(sys.executable).parent / "mavproxy.py"
 Check = Callable[[list[MissionItem]], bool]
 
@@ -218,6 +218,7 @@ def main() -> int:
     results: dict[tuple[str, int, float, str, int], Run] = {}
     clean = [job for job in jobs if job[2] == 0.0]  # timed one at a time: CPU-bound
     lossy = [job for job in jobs if job[2] > 0.0]  # timed by the vehicle's timers: in parallel
+    lossy.sort(key=lambda job: (-job[1], -job[2]))  # the longest first, for a shorter wall time
     with tempfile.TemporaryDirectory() as tmp:
         for batch, workers in ((clean, 1), (lossy, args.workers)):
             with ThreadPoolExecutor(workers) as pool:

@@ -1,6 +1,6 @@
 """Speed of the planner at the paper's budget, against pyswarms, and how it scales.
 
-    .venv/bin/python bench/speed.py [--runs 5] [--scaling-runs 1] [--quick]
+    .venv/bin/python bench/speed.py [--runs 5] [--scaling-runs 2] [--quick]
 
 Scenario: bench/scenarios/christmas.json (the real 5 m Christmas Island DEM from
 ../shared/testdata, 879 x 1045 cells, 6 threats). Prints markdown tables:
@@ -10,7 +10,9 @@ Scenario: bench/scenarios/christmas.json (the real 5 m Christmas Island DEM from
 2. The same cost function (`PathCost`, 20 nodes) minimised by pyswarms' GlobalBestPSO and by our
    swarm engine's plain `pso` at the same budget, and the time ratios.
 3. Growth of the product ipso's time with N, T, nodes, threats and DEM size (the DEM resampled to
-   several cell sizes over the same area; the time must not grow with the number of cells).
+   several cell sizes over the same area; the time must not grow with the number of cells). The
+   first plan on a new terrain also builds the cost's terrain envelope (cached on the terrain
+   afterwards): it is shown in its own column, the medians are of the runs after it.
 4. Time of the visibility bound and of the seeding with up to 100 random threats.
 """
 
@@ -148,7 +150,7 @@ def table(header: list[str], rows: list[list[str]]) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5)
-    parser.add_argument("--scaling-runs", type=int, default=1)
+    parser.add_argument("--scaling-runs", type=int, default=2)
     parser.add_argument("--quick", action="store_true", help="tiny budgets (development)")
     args = parser.parse_args()
     bench = load_bench_scenario(SCENARIO)
@@ -242,8 +244,11 @@ def main() -> None:
 
     def measure(label: str, value: str, prob: PlanningProblem, **changes: int) -> None:
         options = PlanOptions(**{**product.__dict__, **changes})
+        first = plan(prob, options).runtime_s  # a new terrain builds its envelope once
         f = time_plan(prob, options, args.scaling_runs)
-        growth.append([label, value, f"{f['median_s']:.3f}", f"{f['outside_share']:.1%}"])
+        growth.append(
+            [label, value, f"{f['median_s']:.3f}", f"{f['outside_share']:.1%}", f"{first:.3f}"]
+        )
 
     for n in (125, 250, 500, 1000):
         measure("particles N", str(n), problem, particles=max(4, int(n * scale)))
@@ -259,7 +264,13 @@ def main() -> None:
         measure("DEM cells", cells, prob)
     print(
         table(
-            ["varied", "value", f"median wall s ({args.scaling_runs} runs)", "time outside cost"],
+            [
+                "varied",
+                "value",
+                f"median wall s ({args.scaling_runs} runs, after a first one)",
+                "time outside cost",
+                "first plan on the problem s",
+            ],
             growth,
         )
     )

@@ -120,7 +120,7 @@ def run_upload(args: argparse.Namespace) -> int:
     try:
         with _open(args) as client:
             result = client.upload(items, mission_type=mission_type, verify=not args.no_verify)
-    except MissionLinkError as exc:
+    except (MissionLinkError, OSError) as exc:
         return _fail("upload", exc)
     skipped = f", seq {list(result.skipped_seqs)} not compared" if result.skipped_seqs else ""
     check = f"verified by read-back{skipped}" if result.verified else "not verified"
@@ -141,7 +141,7 @@ def run_download(args: argparse.Namespace) -> int:
     try:
         with _open(args) as client:
             result = client.download(MISSION_TYPES[args.mission_type])
-    except MissionLinkError as exc:
+    except (MissionLinkError, OSError) as exc:
         return _fail("download", exc)
     save_mission_file(args.out, result.items)
     print(f"downloaded {len(result.items)} items to {args.out} in {result.duration_s:.2f} s")
@@ -152,7 +152,7 @@ def run_clear(args: argparse.Namespace) -> int:
     try:
         with _open(args) as client:
             client.clear(MISSION_TYPES[args.mission_type])
-    except MissionLinkError as exc:
+    except (MissionLinkError, OSError) as exc:
         return _fail("clear", exc)
     print(f"cleared the {args.mission_type} list of system {args.target_system}")
     return EXIT_OK
@@ -220,7 +220,7 @@ def run_mock(args: argparse.Namespace) -> int:
     try:
         try:
             autopilot.start()
-        except MissionLinkError as exc:
+        except (MissionLinkError, OSError) as exc:
             return _fail("mock-autopilot", exc)
         try:
             host, port = autopilot.address

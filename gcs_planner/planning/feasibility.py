@@ -80,7 +80,7 @@ class PathChecker:
         distance = point_segment_distance(
             a[..., 0], a[..., 1], b[..., 0], b[..., 1], problem.threat_x_m, problem.threat_y_m
         )  # (M-1, K)
-        above = np.minimum(a[..., 2], b[..., 2]) >= problem.clear_above_m
+        above = np.minimum(a[..., 2], b[..., 2]) >= problem.clear_above_m - _TOLERANCE_M
         margin = np.where(above, np.inf, distance - problem.collision_radius_m)
         per_threat = margin.min(axis=0)
         for k in np.flatnonzero(per_threat < -_TOLERANCE_M):

@@ -95,7 +95,10 @@ def _fetch_items(
     got: dict[int, MissionItem] = {}
     requested_at: dict[int, float] = {}
     clock = session.clock
-    restart_s = min(max(8 * policy.item_timeout_s, policy.timeout_s), policy.stall_s)
+    # Only vehicles that give up on their own (MAVSDK: 5 sends per item) need an early restart.
+    known = session.autopilot in (MavAutopilot.ARDUPILOTMEGA, MavAutopilot.PX4)
+    quick_s = max(8 * policy.item_timeout_s, policy.timeout_s)
+    restart_s = policy.stall_s if known else min(quick_s, policy.stall_s)
     retries = first_missing = 0
     started = last_progress = clock()
     while first_missing < count:

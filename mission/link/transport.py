@@ -10,10 +10,11 @@ import dataclasses
 import queue
 from typing import Protocol
 
+from mission.link.errors import MissionLinkError
 from mission.link.messages import Message
 
 
-class TransportClosedError(Exception):
+class TransportClosedError(MissionLinkError):
     """The transport was closed (locally or by the peer)."""
 
 
