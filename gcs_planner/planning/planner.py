@@ -2,7 +2,10 @@
 
 The product's `ipso` seeds a share of its initial swarm from a coarse search of the free space
 (`gcs_planner.planning.seeding.coarse_seed_positions` when present, else a straight-line seed
-source); `PlanOptions(paper_faithful=True)` or `seeding=False` turns that off.
+source); `PlanOptions(paper_faithful=True)` or `seeding=False` turns that off. When the verified
+path of the product's planner fails, it plans once more with twice the nodes (`refine_nodes`):
+segments too long for straight lines to follow the terrain within the AGL band are the usual
+cause, and shorter segments are the remedy; the result reports the nodes it used.
 """
 
 from __future__ import annotations
@@ -64,6 +67,8 @@ class PlanOptions:
     envelope_block: float = 0.5  # envelope base block, as a share of the sample spacing
     altitude_repair: bool | None = None  # None: on unless paper_faithful
     repair_fraction: float = 0.1  # largest repair, as a share of the AGL band
+    refine_nodes: bool | None = None  # None: on unless paper_faithful
+    max_refined_nodes: int = 40  # no refinement beyond this many nodes
     swarm: Mapping[str, Any] = field(default_factory=dict)
 
     def uses_seeding(self) -> bool:
@@ -74,6 +79,11 @@ class PlanOptions:
     def uses_repair(self) -> bool:
         if self.altitude_repair is not None:
             return self.altitude_repair
+        return not self.paper_faithful
+
+    def uses_refinement(self) -> bool:
+        if self.refine_nodes is not None:
+            return self.refine_nodes
         return not self.paper_faithful
 
     def swarm_settings(self) -> SwarmSettings:
@@ -165,9 +175,27 @@ def _verified_path(
 def plan(
     problem: PlanningProblem, options: PlanOptions, progress: Progress | None = None
 ) -> PlanResult:
-    """Optimise `options.nodes` free nodes, smooth, verify densely; exceptions raised by
-    `progress(iteration, iterations, best_cost)` propagate."""
+    """Optimise `options.nodes` free nodes, smooth, verify densely; when that path fails and
+    `options.uses_refinement()`, plan again with twice the nodes (at most
+    `max_refined_nodes`) and return that result, with the wall time and evaluations of both
+    runs. Exceptions raised by `progress(iteration, iterations, best_cost)` propagate."""
     options.validate()
+    result = _plan_once(problem, options, progress)
+    refined_nodes = min(2 * options.nodes, options.max_refined_nodes)
+    if result.feasible or not options.uses_refinement() or refined_nodes <= options.nodes:
+        return result
+    refined = _plan_once(problem, dataclasses.replace(options, nodes=refined_nodes), progress)
+    return dataclasses.replace(
+        refined,
+        runtime_s=result.runtime_s + refined.runtime_s,
+        evaluations=result.evaluations + refined.evaluations,
+        parameters={**refined.parameters, "refined_from_nodes": options.nodes},
+    )
+
+
+def _plan_once(
+    problem: PlanningProblem, options: PlanOptions, progress: Progress | None
+) -> PlanResult:
     settings = options.swarm_settings()
     started = time.perf_counter()
     rng = np.random.default_rng(options.seed)

@@ -65,3 +65,56 @@ def test_the_planner_repairs_unless_paper_faithful(
     faithful = plan(flat, PlanOptions(paper_faithful=True, **options))  # type: ignore[arg-type]
     assert not faithful.feasible and faithful.altitude_repair_m == 0.0
     assert "below min_agl_m" in faithful.reasons[0]
+
+
+@pytest.fixture(scope="module")
+def overflown() -> PlanningProblem:
+    """The flat grid with a threat across the line whose top (180 m AMSL) can be overflown:
+    clear above top + D = 182 m, inside the band [130, 220] m AMSL."""
+    threat = {"x_m": 1000.0, "y_m": 1000.0, "radius_m": 200.0, "top_m": 180.0}
+    return problem_from(scenario_data(threats=[threat]))
+
+
+def test_a_spline_sagging_under_an_overflown_top_is_lifted(overflown: PlanningProblem) -> None:
+    # Nodes above top + D, but the flown curve sags 3 m under it over the threat (the
+    # optimiser rates a segment clear from its ends, the dense path is what is flown).
+    path = _line(179.0)
+    path[:, 2] = np.where(np.abs(path[:, 0] - 1000.0) < 300.0, 179.0, 190.0)
+    check = PathChecker(overflown).check(path)
+    assert not check.feasible and "collision zone of threats[0]" in check.reasons[0]
+    repaired = repair_altitude(overflown, path, max_change_m=9.0)
+    assert repaired is not None
+    fixed, change_m = repaired
+    assert change_m == pytest.approx(3.5)  # to 0.5 m above top + D
+    np.testing.assert_array_equal(fixed[:, :2], path[:, :2])
+    assert PathChecker(overflown).check(fixed).feasible
+    assert repair_altitude(overflown, path, max_change_m=3.0) is None  # beyond the limit
+
+
+def test_an_overflight_at_top_plus_d_within_rounding_is_clear(overflown: PlanningProblem) -> None:
+    path = _line(182.0)
+    path[:, 2] = 182.0 - 1e-4  # float32 nodes round the altitude by about a tenth of a mm
+    assert PathChecker(overflown).check(path).feasible
+
+
+def test_the_planner_refines_the_nodes_when_the_path_fails(
+    flat: PlanningProblem, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import gcs_planner.planning.planner as planner_module
+
+    def failing_with_3_nodes(points: np.ndarray, step_m: float, kind: str = "cubic") -> np.ndarray:
+        path = densify(points, step_m)
+        if len(points) == 5:  # start, 3 nodes, goal: 50 m under the band, beyond repair
+            path[len(path) // 2, 2] = 80.0
+        return path
+
+    monkeypatch.setattr(planner_module, "smooth_path", failing_with_3_nodes)
+    options = {"particles": 20, "iterations": 5, "nodes": 3}
+    refined = plan(flat, PlanOptions(**options))  # type: ignore[arg-type]
+    assert refined.feasible and refined.nodes == 6 and refined.nodes_local.shape == (6, 3)
+    assert refined.parameters["refined_from_nodes"] == 3
+    direct = plan(flat, PlanOptions(**{**options, "nodes": 6}))  # type: ignore[arg-type]
+    np.testing.assert_array_equal(refined.path_local, direct.path_local)
+    assert refined.evaluations > direct.evaluations  # both runs are counted
+    faithful = plan(flat, PlanOptions(paper_faithful=True, **options))  # type: ignore[arg-type]
+    assert not faithful.feasible and faithful.nodes == 3
