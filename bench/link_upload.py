@@ -14,6 +14,7 @@ mission or the mission traffic stopped for 3 s (it never re-sends MISSION_COUNT)
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import socket
 import statistics
@@ -204,6 +205,7 @@ def main() -> int:
     parser.add_argument("--runs-scale", type=float, default=1.0)
     parser.add_argument("--workers", type=int, default=6)
     parser.add_argument("--quick", action="store_true", help="10 items, 0 and 30 %% loss only")
+    parser.add_argument("--out", type=Path, default=None, help="also write the table here")
     args = parser.parse_args()
     sizes, losses = ((10,), (0.0, 0.3)) if args.quick else (SIZES, LOSSES)
     jobs = []
@@ -229,31 +231,32 @@ def main() -> int:
                     print(f"[{elapsed_s:5.0f} s] {len(results)}/{len(jobs)} {job[:4]}",
                           file=sys.stderr, flush=True)  # fmt: skip
     elapsed_s = time.monotonic() - started
-    print(f"Machine: {platform.platform()}, {platform.processor() or platform.machine()}, "
-          f"Python {platform.python_version()}; {len(jobs)} runs in {elapsed_s:.0f} s "
-          f"(0 % loss one at a time, lossy runs {args.workers} at a time).\n")  # fmt: skip
-    print("| peer | items | loss | ours ok | ours upload s (median) | ours total s with read-back "
-          "| MAVProxy ok | MAVProxy upload s (median) |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|")
+    lines = [
+        f"Machine: {platform.platform()}, {platform.processor() or platform.machine()}, "
+        f"{os.cpu_count()} CPUs, Python {platform.python_version()}; {len(jobs)} runs in "
+        f"{elapsed_s:.0f} s (0 % loss one at a time, lossy runs {args.workers} at a time).",
+        "",
+        "| peer | items | loss | ours ok | ours upload s (median) | ours total s with read-back "
+        "| MAVProxy ok | MAVProxy upload s (median) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for peer in PEERS:
         for size in sizes:
             for loss in losses:
-                ours = [
-                    r
-                    for (p, s, l_, u, _), r in results.items()
-                    if (p, s, l_, u) == (peer, size, loss, "ours")
-                ]
-                mpx = [
-                    r
-                    for (p, s, l_, u, _), r in results.items()
-                    if (p, s, l_, u) == (peer, size, loss, "mavproxy")
-                ]
-                ours_total = median([r.total_s for r in ours if r.ok])
-                print(
+                cell = [(job, r) for job, r in results.items() if job[:3] == (peer, size, loss)]
+                ours = [r for job, r in cell if job[3] == "ours"]
+                mpx = [r for job, r in cell if job[3] == "mavproxy"]
+                lines.append(
                     f"| {peer} | {size} | {loss:.0%} | {sum(r.ok for r in ours)}/{len(ours)} "
-                    f"| {median([r.upload_s for r in ours])} | {ours_total} "
+                    f"| {median([r.upload_s for r in ours])} "
+                    f"| {median([r.total_s for r in ours if r.ok])} "
                     f"| {sum(r.ok for r in mpx)}/{len(mpx)} | {median([r.upload_s for r in mpx])} |"
                 )
+    table = "\n".join(lines) + "\n"
+    if args.out is not None:
+        args.out.write_text(table)
+    sys.stdout.write(table)
+    sys.stdout.flush()
     return 0
 
 

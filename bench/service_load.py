@@ -180,7 +180,7 @@ def latency(requests: int, data_dir: Path) -> dict[str, Any]:
     return {"timings": timings, "running": running}
 
 
-def table(results: list[dict[str, Any]], load: dict[str, Any], requests: int) -> str:
+def table(results: list[dict[str, Any]], load: dict[str, Any], plans: int, requests: int) -> str:
     lines = [
         f"Service load benchmark, {datetime.now(UTC).strftime('%Y-%m-%d %H:%M UTC')}, "
         f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
@@ -211,7 +211,8 @@ def table(results: list[dict[str, Any]], load: dict[str, Any], requests: int) ->
             f"| {label} | {percentile(values, 0.5):.2f} | {percentile(values, 0.95):.2f} | "
             f"{percentile(values, 0.99):.2f} | {max(values):.2f} |"
         )
-    lines += ["", "Command: `.venv/bin/python bench/service_load.py" + f" --requests {requests}`"]
+    command = f"bench/service_load.py --plans {plans} --requests {requests}"
+    lines += ["", f"Command: `.venv/bin/python {command}`"]
     return "\n".join(lines) + "\n"
 
 
@@ -225,7 +226,7 @@ def main() -> int:
         data_dir = Path(folder)
         results = [throughput(workers, args.plans, data_dir) for workers in (1, 2)]
         load = latency(args.requests, data_dir)
-    text = table(results, load, args.requests)
+    text = table(results, load, args.plans, args.requests)
     print(text)
     args.out.write_text(text, encoding="utf-8")
     return 0

@@ -38,6 +38,20 @@ def scenario(terrain: dict[str, Any] | None = None, threats: int = 0) -> dict[st
     }
 
 
+def tiny_grid(size: int = 11, cell_size_m: float = 100.0) -> dict[str, Any]:
+    """An inline `grid_m` terrain: `size` x `size` cells of low ripples (100 to 102 m)."""
+    grid_m = [[100.0 + (row + col) % 3 for col in range(size)] for row in range(size)]
+    return {"grid_m": grid_m, "cell_size_m": cell_size_m}
+
+
+def wall_of_threats() -> list[dict[str, Any]]:
+    """Ten unbounded threats across the default map: the real planner finds it infeasible."""
+    return [
+        {"x_m": 500.0, "y_m": float(y), "radius_m": 120.0, "top_m": None}
+        for y in range(0, 1000, 100)
+    ]
+
+
 def plan_body(**overrides: Any) -> dict[str, Any]:
     body: dict[str, Any] = {
         "scenario": scenario(),
@@ -57,6 +71,14 @@ def plan_body(**overrides: Any) -> dict[str, Any]:
     return body
 
 
+def long_plan_body(particles: int = 2000, iterations: int = 2000, nodes: int = 4) -> dict[str, Any]:
+    """A real plan with a large budget on a tiny terrain: it runs for seconds, long enough to be
+    seen `running` and cancelled mid-run (the limits of `make_settings` must allow the budget)."""
+    return plan_body(
+        scenario=scenario(tiny_grid()), particles=particles, iterations=iterations, nodes=nodes
+    )
+
+
 def free_udp_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
         sock.bind(("127.0.0.1", 0))
@@ -73,6 +95,8 @@ def make_settings(tmp_path: Path, **overrides: Any) -> Settings:
     values: dict[str, Any] = {
         "data_dir": tmp_path,
         "workers": 1,
+        # the real plan job at normal priority: niced workers starve on a loaded test machine
+        "worker_niceness": 0,
         "max_particles": 100,
         "max_iterations": 5000,
         "max_nodes": 30,

@@ -1,4 +1,6 @@
-"""Bad input over HTTP: 422 with field path and reason, limits named, never a 500."""
+"""Bad input over HTTP: 422 with field path and reason, limits named, never a 500.
+
+The plans that are accepted run the real plan job in a worker process, with small budgets."""
 
 from __future__ import annotations
 
@@ -12,14 +14,19 @@ import pytest
 from fastapi.testclient import TestClient
 
 from gcs_planner.api.main import create_app
-from tests.gcs_planner.api.support import make_settings, plan_body, scenario, wait_until
-from tests.gcs_planner.jobs import fake_jobs
+from tests.gcs_planner.api.support import (
+    long_plan_body,
+    make_settings,
+    plan_body,
+    scenario,
+    wait_until,
+)
 
 
 @pytest.fixture(scope="module")
 def client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
     settings = make_settings(tmp_path_factory.mktemp("validation"), max_concurrent_jobs=2)
-    with TestClient(create_app(settings, job=fake_jobs.stepping_job)) as test_client:
+    with TestClient(create_app(settings)) as test_client:
         yield test_client
 
 
@@ -114,8 +121,10 @@ def test_unknown_terrain_id_and_not_json(client: TestClient) -> None:
 
 
 def test_too_many_active_plans_is_429_naming_the_limit(client: TestClient) -> None:
-    ids = [client.post("/v1/plans", json=plan_body(iterations=3000, seed=10)).json()["id"]]
-    ids.append(client.post("/v1/plans", json=plan_body(iterations=3000, seed=10)).json()["id"])
+    # the largest budget the limits allow, on a tiny terrain: seconds of real planning each
+    long_body = long_plan_body(particles=100, iterations=5000, nodes=30)
+    ids = [client.post("/v1/plans", json=long_body).json()["id"]]
+    ids.append(client.post("/v1/plans", json=long_body).json()["id"])
     response = client.post("/v1/plans", json=plan_body())
     assert response.status_code == 429 and "max_concurrent_jobs=2" in response.json()["detail"]
     for plan_id in ids:
@@ -125,22 +134,25 @@ def test_too_many_active_plans_is_429_naming_the_limit(client: TestClient) -> No
             lambda p=plan_id: client.get(f"/v1/plans/{p}").json(),
             lambda b: b["status"] == "cancelled",
         )
-    assert run_to_end(client, plan_body(iterations=1))["status"] == "feasible"
+    assert run_to_end(client, plan_body())["status"] == "feasible"
 
 
 def test_terrain_upload_and_read_back(client: TestClient) -> None:
-    grid = np.arange(12, dtype=np.float32).reshape(3, 4) + 100
+    # 40 x 44 cells of 30 m (1170 m x 1290 m) of a 0-11 m sawtooth: room for the default plan
+    grid = np.arange(40 * 44, dtype=np.float32).reshape(40, 44) % 12 + 100
     response = client.post(
         "/v1/terrains", files={"file": ("dem.npy", npy_bytes(grid))}, data={"cell_size_m": "30"}
     )
     assert response.status_code == 201, response.text
     created = response.json()
-    assert (created["rows"], created["cols"], created["cells"]) == (3, 4, 12)
+    assert (created["rows"], created["cols"], created["cells"]) == (40, 44, 1760)
     assert (created["min_m"], created["max_m"]) == (100.0, 111.0)
     assert created["cell_x_m"] == 30.0 and created["filename"] == "dem.npy"
     assert client.get(f"/v1/terrains/{created['id']}").json() == created
     body = plan_body(scenario=scenario({"id": created["id"]}))
-    assert run_to_end(client, body)["status"] == "feasible"
+    done = run_to_end(client, body)
+    assert done["status"] == "feasible", done["error"]
+    assert "mission.waypoints" in done["exports"]
 
 
 def test_an_esri_ascii_grid_carries_its_cell_size(client: TestClient) -> None:
@@ -197,7 +209,9 @@ def test_terrain_size_limits_are_413_naming_the_limit(client: TestClient) -> Non
 
 
 def test_uploads_to_an_unknown_vehicle_or_unfinished_plan(client: TestClient) -> None:
-    plan_id = run_to_end(client, plan_body(iterations=1))["id"]
+    done = run_to_end(client, plan_body())
+    assert done["status"] == "feasible", done["error"]
+    plan_id = done["id"]
     errors = errors_of(client.post(f"/v1/plans/{plan_id}/uploads", json={"vehicle": "ghost"}))
     assert "ghost" in errors["vehicle"] and "nobody" in errors["vehicle"]
     assert errors_of(client.post(f"/v1/plans/{plan_id}/uploads", json={})) == {
@@ -211,7 +225,9 @@ def test_uploads_to_an_unknown_vehicle_or_unfinished_plan(client: TestClient) ->
 
 
 def test_an_upload_to_a_silent_vehicle_fails_with_a_timeout(client: TestClient) -> None:
-    plan_id = run_to_end(client, plan_body(iterations=1))["id"]
+    done = run_to_end(client, plan_body())
+    assert done["status"] == "feasible" and "mission.waypoints" in done["exports"]
+    plan_id = done["id"]
     response = client.post(f"/v1/plans/{plan_id}/uploads", json={"vehicle": "nobody"})
     assert response.status_code == 202 and response.json()["status"] == "queued"
     upload_id = response.json()["id"]

@@ -1,7 +1,10 @@
-"""Plan job functions for testing the pool and the API lifecycle without the planner.
+"""Stand-in plan jobs for the worker-pool tests (`test_pool.py`) only; the API tests run the real
+job (`gcs_planner.jobs.plan_job.run_plan_job`).
 
+`failing_job` and `crashing_job` are fault injection: a real planner cannot be made to raise or to
+kill its worker process on demand. `stepping_job` drives the pool's lifecycle, progress and
+cancellation: `payload["request"]` is `{"iterations": steps, "seed": milliseconds per step}`.
 They run in spawned worker processes, so they are top-level functions of an importable module.
-`payload["request"]` is the API's plan request: `iterations` steps of `seed` milliseconds each.
 """
 
 from __future__ import annotations
@@ -30,8 +33,10 @@ def stepping_job(payload: dict[str, Any], progress: ProgressFn) -> JobOutcome:
 
 
 def failing_job(payload: dict[str, Any], progress: ProgressFn) -> JobOutcome:
+    """Fault injection: the job raises, as a planner bug would."""
     raise RuntimeError("the planner broke")
 
 
 def crashing_job(payload: dict[str, Any], progress: ProgressFn) -> JobOutcome:
+    """Fault injection: the worker process dies mid-job (as on a segfault or the OOM killer)."""
     os._exit(3)
