@@ -13,12 +13,12 @@ from gcs_planner.cli.errors import EXIT_BAD_INPUT, BadInputError
 
 # Each module registers one or more subcommands through `register(subparsers)`.
 COMMAND_MODULES = (
-    "gcs_planner.cli.demo",
+    "gcs_planner.cli.plan",
+    "gcs_planner.cli.convert",
     "gcs_planner.cli.vehicle",
     "gcs_planner.cli.serve",
-    "gcs_planner.cli.convert",
+    "gcs_planner.cli.demo",
     "gcs_planner.cli.bench",
-    "gcs_planner.cli.plan",
     "gcs_planner.cli.schema",
 )
 
