@@ -77,6 +77,24 @@ def _per_path(values: WorkArray, count: int) -> FloatArray:
     return result.astype(np.float64)
 
 
+def _distance_to_segment(
+    rx: WorkArray, ry: WorkArray, sdx: WorkArray, sdy: WorkArray, inverse_length2: WorkArray
+) -> WorkArray:
+    """Horizontal distance from a point to a segment, computed in place in `rx` (which it
+    returns; `ry` is overwritten too). `rx, ry`: the point relative to the segment start;
+    `sdx, sdy`: the segment; `inverse_length2`: 1 / |segment|^2 (1 for zero-length ones)."""
+    t = rx * sdx
+    t += ry * sdy
+    t *= inverse_length2
+    np.clip(t, 0.0, 1.0, out=t)
+    rx -= t * sdx
+    ry -= t * sdy
+    rx *= rx
+    ry *= ry
+    rx += ry
+    return np.sqrt(rx, out=rx)
+
+
 def dense(threats: ThreatArrays, segments: Segments) -> tuple[FloatArray, FloatArray]:
     """(danger cost, collision depth), each (P,), from every (threat, segment) pair."""
     count, width = segments.dx.shape
@@ -85,17 +103,8 @@ def dense(threats: ThreatArrays, segments: Segments) -> tuple[FloatArray, FloatA
     sdx, sdy = segments.dx.reshape(-1), segments.dy.reshape(-1)
     rx = threats.x_m[:, None] - ax  # (K, P*S): threat centre relative to the segment start
     ry = threats.y_m[:, None] - ay
-    t = rx * sdx
-    t += ry * sdy
-    t *= segments.inverse_length2.reshape(-1)
-    np.clip(t, 0.0, 1.0, out=t)
-    rx -= t * sdx
-    ry -= t * sdy
-    rx *= rx
-    ry *= ry
-    rx += ry
-    np.sqrt(rx, out=rx)  # horizontal distance d
-    depth = np.subtract(threats.danger_radius_m[:, None], rx, out=rx)  # (R + D + S) - d
+    d = _distance_to_segment(rx, ry, sdx, sdy, segments.inverse_length2.reshape(-1))
+    depth = np.subtract(threats.danger_radius_m[:, None], d, out=d)  # (R + D + S) - d
     if threats.clear_above_m is not None and segments.low_z is not None:
         depth *= segments.low_z.reshape(-1) < threats.clear_above_m[:, None]
     margin = depth.dtype.type(threats.margin_m)
@@ -149,16 +158,8 @@ def culled(
     sdx, sdy = segments.dx.reshape(-1)[seg], segments.dy.reshape(-1)[seg]
     rx = threats.x_m[kk] - segments.x0.reshape(-1)[seg]
     ry = threats.y_m[kk] - segments.y0.reshape(-1)[seg]
-    t = rx * sdx
-    t += ry * sdy
-    t *= segments.inverse_length2.reshape(-1)[seg]
-    np.clip(t, 0.0, 1.0, out=t)
-    rx -= t * sdx
-    ry -= t * sdy
-    rx *= rx
-    ry *= ry
-    rx += ry
-    depth = threats.danger_radius_m[kk] - np.sqrt(rx, out=rx)
+    d = _distance_to_segment(rx, ry, sdx, sdy, segments.inverse_length2.reshape(-1)[seg])
+    depth = threats.danger_radius_m[kk] - d
     if threats.clear_above_m is not None and segments.low_z is not None:
         depth *= segments.low_z.reshape(-1)[seg] < threats.clear_above_m[kk]
     margin = depth.dtype.type(threats.margin_m)

@@ -12,21 +12,16 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
-import numpy as np
 from numpy.typing import ArrayLike
 
-from mission.formats.map_points import MapPoint
+from mission.formats.map_points import MapPoint, validated_path_lla
 
 
 def path_geojson(
     path_lla: ArrayLike, points: Sequence[MapPoint], name: str = "gcs-planner mission"
 ) -> str:
     """FeatureCollection text: path `(M, 3)` `[lat_deg, lon_deg, alt_amsl_m]` + waypoints."""
-    path = np.asarray(path_lla, dtype=np.float64)
-    if path.ndim != 2 or path.shape[1] != 3 or len(path) < 2:
-        raise ValueError(f"path_lla must have shape (M >= 2, 3), got {path.shape}")
-    if not np.isfinite(path).all():
-        raise ValueError("path_lla holds NaN or infinite values")
+    path = validated_path_lla(path_lla)
     line = {
         "type": "Feature",
         "geometry": {

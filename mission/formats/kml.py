@@ -10,10 +10,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 from xml.sax.saxutils import escape
 
-import numpy as np
 from numpy.typing import ArrayLike
 
-from mission.formats.map_points import MapPoint
+from mission.formats.map_points import MapPoint, validated_path_lla
 
 _HEADER = """<?xml version="1.0" encoding="UTF-8"?>
 <kml xmlns="http://www.opengis.net/kml/2.2">
@@ -28,11 +27,7 @@ def path_kml(
     path_lla: ArrayLike, points: Sequence[MapPoint], name: str = "gcs-planner mission"
 ) -> str:
     """KML text: path `(M, 3)` `[lat_deg, lon_deg, alt_amsl_m]` as a LineString + Placemarks."""
-    path = np.asarray(path_lla, dtype=np.float64)
-    if path.ndim != 2 or path.shape[1] != 3 or len(path) < 2:
-        raise ValueError(f"path_lla must have shape (M >= 2, 3), got {path.shape}")
-    if not np.isfinite(path).all():
-        raise ValueError("path_lla holds NaN or infinite values")
+    path = validated_path_lla(path_lla)
     coordinates = " ".join(f"{lon:.8f},{lat:.8f},{alt:.3f}" for lat, lon, alt in path)
     parts = [
         _HEADER.format(name=escape(name)),

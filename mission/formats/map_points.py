@@ -6,6 +6,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
 from mission.frames import AltFrame, alt_frame_of
 from mission.items import Command, MissionItem
 
@@ -66,3 +69,13 @@ def map_points(
             properties["acceptance_radius_m"] = item.param2
         points.append(MapPoint(item.lat_deg, item.lon_deg, alt_amsl_m, properties))
     return points
+
+
+def validated_path_lla(path_lla: ArrayLike) -> NDArray[np.float64]:
+    """The path `(M >= 2, 3)` `[lat_deg, lon_deg, alt_amsl_m]` as floats; ValueError otherwise."""
+    path = np.asarray(path_lla, dtype=np.float64)
+    if path.ndim != 2 or path.shape[1] != 3 or len(path) < 2:
+        raise ValueError(f"path_lla must have shape (M >= 2, 3), got {path.shape}")
+    if not np.isfinite(path).all():
+        raise ValueError("path_lla holds NaN or infinite values")
+    return path
