@@ -1,23 +1,26 @@
-"""Mission exports: the planned path as `.waypoints`, `.plan`, GeoJSON and KML.
+"""Mission exports: the planned path as `.waypoints`, `.plan`, GeoJSON and KML, and its fence
+and rally points as `.waypoints` item lists (and in the `.plan`'s `geoFence`/`rallyPoints`).
 
-The glue between the planning core and `mission/`: the core's `PathChecker` judges the
-polyline the vehicle will fly, `Terrain.height_at` gives the ground, the scenario's origin
-anchors the local ENU plane. `gcs-planner plan` adds the options with `add_export_arguments`
-and calls `write_exports`; the service calls `render_exports`.
+The glue between the planning core and `mission/`: the core's `PathChecker` and the plan's own
+fence judge the polyline the vehicle will fly, `Terrain.height_at` gives the ground, the
+scenario's origin anchors the local ENU plane. A dense path outside its own fence is a defect
+and exports nothing. The service calls `render_exports`; `gcs-planner plan` calls
+`export_files`. Every failure is an `ExportError` (the callers map it to their own errors).
 """
 
 from __future__ import annotations
 
-import argparse
-import sys
+from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from gcs_planner.cli.errors import BadInputError
+from gcs_planner.plan_fence import PlanFence, PlanRally, plan_fence, plan_rally, problem_for
 from gcs_planner.planning.feasibility import PathChecker
-from gcs_planner.planning.problem import PlanningProblem, ScenarioLimits
+from gcs_planner.planning.fence import Fence, check_path_in_fence
+from gcs_planner.planning.problem import PlanningProblem
 from mission.builder import FloatArray, Mission, MissionBuildError, build_mission
 from mission.formats.geojson import path_geojson
 from mission.formats.kml import path_kml
@@ -25,115 +28,97 @@ from mission.formats.map_points import map_points
 from mission.formats.qgc_plan import VEHICLE_QUADROTOR, write_plan
 from mission.formats.waypoints import write_waypoints
 from mission.geodesy import LocalFrame
+from mission.geofence import FenceError, fence_items, rally_items
 from mission.items import MissionItem
-from mission.options import DEFAULT_MAX_ITEMS, EndAction, MissionOptions, MissionOptionsError
+from mission.options import MissionOptions
 
 WAYPOINTS_NAME = "mission.waypoints"
 PLAN_NAME = "mission.plan"
 GEOJSON_NAME = "path.geojson"
 KML_NAME = "path.kml"
-# CLI option destination -> export name
-_OUTPUTS = {
-    "waypoints": WAYPOINTS_NAME,
-    "qgc_plan": PLAN_NAME,
-    "geojson": GEOJSON_NAME,
-    "kml": KML_NAME,
-}
+FENCE_NAME = "fence.waypoints"
+RALLY_NAME = "rally.waypoints"
+EXPORT_NAMES = (WAYPOINTS_NAME, PLAN_NAME, GEOJSON_NAME, KML_NAME, FENCE_NAME, RALLY_NAME)
 
 
 class ExportError(ValueError):
-    """Nothing can be exported (no feasible path, or the mission cannot be built)."""
+    """Nothing can be exported (no feasible path, the mission cannot be built, or a file
+    cannot be written)."""
 
 
-def add_export_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add --waypoints/--qgc-plan/--geojson/--kml and the mission options to `plan`."""
-    group = parser.add_argument_group("mission exports (written only for a feasible path)")
-    group.add_argument("--waypoints", type=Path, metavar="OUT.waypoints", help="QGC WPL 110")
-    group.add_argument("--qgc-plan", type=Path, metavar="OUT.plan", help="QGroundControl .plan")
-    group.add_argument("--geojson", type=Path, metavar="OUT.geojson", help="path + waypoints")
-    group.add_argument("--kml", type=Path, metavar="OUT.kml", help="path + waypoints (KML)")
-    group.add_argument("--autopilot", choices=("ardupilot", "px4"), default="ardupilot")
-    group.add_argument(
-        "--alt-frame",
-        choices=("relative", "amsl", "terrain"),
-        default=None,
-        help="altitude frame of the items (default: the autopilot's, relative)",
-    )
-    group.add_argument(
-        "--speed-m-s", type=float, default=None, help="cruise speed (a DO_CHANGE_SPEED item)"
-    )
-    group.add_argument("--end", choices=[a.value for a in EndAction], default=EndAction.RTL.value)
-    group.add_argument(
-        "--tolerance-m",
-        type=float,
-        default=5.0,
-        help="how far the flown polyline may be from the smooth path (default 5)",
-    )
-    group.add_argument("--acceptance-radius-m", type=float, default=2.0)
-    group.add_argument("--max-items", type=int, default=DEFAULT_MAX_ITEMS)
+def export_files(
+    scenario: Any,
+    terrain: Any,
+    result: Any,
+    options: MissionOptions,
+    outputs: Mapping[str, Path],
+) -> list[Path]:
+    """Write the exports named in `outputs` (export name -> path); return the paths written.
 
-
-def mission_options_from_args(args: argparse.Namespace) -> MissionOptions:
-    """The MissionOptions the parsed arguments ask for; BadInputError naming the option."""
-    try:
-        return MissionOptions(
-            autopilot=args.autopilot,
-            alt_frame=args.alt_frame,
-            speed_m_s=args.speed_m_s,
-            acceptance_radius_m=args.acceptance_radius_m,
-            end=args.end,
-            tolerance_m=args.tolerance_m,
-            max_items=args.max_items,
-        )
-    except MissionOptionsError as exc:
-        option = "--" + exc.field.replace("_", "-")
-        raise BadInputError(f"{option}: {exc.reason}") from None
-
-
-def requested_outputs(args: argparse.Namespace) -> dict[str, Path]:
-    """Export name -> path for the export options given on the command line."""
-    return {
-        name: Path(getattr(args, dest))
-        for dest, name in _OUTPUTS.items()
-        if getattr(args, dest, None) is not None
-    }
-
-
-def write_exports(args: argparse.Namespace, scenario: Any, terrain: Any, result: Any) -> list[Path]:
-    """Write the files the export options ask for; return their paths (none if infeasible)."""
-    outputs = requested_outputs(args)
+    Everything is rendered before the first file is written, so a mission that cannot be
+    built leaves no file behind. A scenario without rally points gets an empty rally list (the
+    header only). Raises ExportError."""
+    unknown = sorted(set(outputs) - set(EXPORT_NAMES))
+    if unknown:
+        raise ExportError(f"unknown exports {unknown}; known: {list(EXPORT_NAMES)}")
     if not outputs:
         return []
-    options = mission_options_from_args(args)
-    if not result.feasible:
-        print("gcs-planner: no feasible path: no mission files written", file=sys.stderr)
-        return []
-    try:
-        texts = render_exports(scenario, terrain, result, options)
-    except ExportError as exc:
-        raise BadInputError(f"cannot build the mission: {exc}") from None
+    texts = render_exports(scenario, terrain, result, options)
+    texts.setdefault(RALLY_NAME, write_waypoints([]))
     written = []
     for name, path in outputs.items():
         try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(texts[name], encoding="utf-8", newline="\n")
+            Path(path).write_text(texts[name], encoding="utf-8", newline="\n")
         except OSError as exc:
-            raise BadInputError(f"cannot write {path}: {exc.strerror or exc}") from None
-        written.append(path)
+            raise ExportError(f"cannot write {path}: {exc.strerror or exc}") from None
+        written.append(Path(path))
     return written
 
 
-def build_mission_for(scenario: Any, terrain: Any, result: Any, options: MissionOptions) -> Mission:
-    """The mission for a feasible PlanResult, checked by the core's PathChecker."""
+@dataclass(frozen=True)
+class PlanExports:
+    """What a feasible plan exports: the mission, its fence (which the dense path and every
+    flown leg stay inside) and the rally points."""
+
+    mission: Mission
+    fence: PlanFence
+    rally: PlanRally
+
+
+def build_plan_exports(
+    scenario: Any, terrain: Any, result: Any, options: MissionOptions
+) -> PlanExports:
+    """Mission, fence and rally of a feasible PlanResult; ExportError when there is none."""
     if not result.feasible:
         raise ExportError("the plan is not feasible: there is no mission to export")
-    limits = ScenarioLimits(
-        max_cells=max(1, terrain.rows * terrain.cols), max_threats=len(scenario.threats)
-    )
-    checker = PathChecker(PlanningProblem.from_scenario(scenario, terrain, limits=limits))
+    problem = problem_for(scenario, terrain)
+    fence = plan_fence(scenario, terrain, result, problem)
+    if not fence.check.inside:
+        raise ExportError(
+            "defect: the planned path breaches its own fence: " + "; ".join(fence.check.reasons)
+        )
+    mission = _build_mission(scenario, terrain, result, options, problem, fence.fence)
+    return PlanExports(mission, fence, plan_rally(scenario, terrain, mission.home_amsl_m))
+
+
+def build_mission_for(scenario: Any, terrain: Any, result: Any, options: MissionOptions) -> Mission:
+    """The mission for a feasible PlanResult, checked by the core's PathChecker and against
+    the plan's fence."""
+    return build_plan_exports(scenario, terrain, result, options).mission
+
+
+def _build_mission(
+    scenario: Any,
+    terrain: Any,
+    result: Any,
+    options: MissionOptions,
+    problem: PlanningProblem,
+    fence: Fence,
+) -> Mission:
+    checker = PathChecker(problem)
 
     def feasible(points: FloatArray) -> bool:
-        return bool(checker.check(points).feasible)
+        return bool(checker.check(points).feasible) and check_path_in_fence(points, fence).inside
 
     def ground(x_m: FloatArray, y_m: FloatArray) -> FloatArray:
         return np.asarray(terrain.height_at(x_m, y_m), dtype=np.float64)
@@ -159,10 +144,23 @@ def build_items(
 
 
 def render_exports(
-    scenario: Any, terrain: Any, result: Any, options: MissionOptions
+    scenario: Any,
+    terrain: Any,
+    result: Any,
+    options: MissionOptions,
+    exports: PlanExports | None = None,
 ) -> dict[str, str]:
-    """Export name -> text: mission.waypoints, mission.plan, path.geojson, path.kml."""
-    mission = build_mission_for(scenario, terrain, result, options)
+    """Export name -> text: mission.waypoints, mission.plan, path.geojson, path.kml,
+    fence.waypoints, and rally.waypoints when the scenario has rally points. `exports` is
+    what `build_plan_exports` gave for these arguments (built here when None)."""
+    if exports is None:
+        exports = build_plan_exports(scenario, terrain, result, options)
+    mission = exports.mission
+    try:
+        fence = fence_items(exports.fence.geofence)
+        rally = rally_items(exports.rally.points)
+    except FenceError as exc:
+        raise ExportError(f"fence or rally: {exc}") from None
     frame = LocalFrame(scenario.origin.lat_deg, scenario.origin.lon_deg)
     path = np.asarray(result.path_local, dtype=np.float64)
     lat, lon = frame.to_geodetic(path[:, 0], path[:, 1])
@@ -174,7 +172,7 @@ def render_exports(
 
     points = map_points(mission.items, mission.home_amsl_m, ground_at_deg)
     speed = options.speed_m_s
-    return {
+    texts = {
         WAYPOINTS_NAME: write_waypoints(mission.items),
         PLAN_NAME: write_plan(
             mission.items,
@@ -182,7 +180,13 @@ def render_exports(
             vehicle_type=VEHICLE_QUADROTOR,
             cruise_speed_m_s=15.0 if speed is None else speed,
             hover_speed_m_s=5.0 if speed is None else speed,
+            geofence=exports.fence.geofence,
+            rally=exports.rally.points,
         ),
         GEOJSON_NAME: path_geojson(path_lla, points, name=scenario.name),
         KML_NAME: path_kml(path_lla, points, name=scenario.name),
+        FENCE_NAME: write_waypoints(fence),
     }
+    if rally:
+        texts[RALLY_NAME] = write_waypoints(rally)
+    return texts

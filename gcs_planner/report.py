@@ -9,8 +9,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from gcs_planner.plan_fence import fence_report, plan_fence, plan_rally, rally_report
 from gcs_planner.planning.result import PlanResult
 from gcs_planner.planning.scenario import Scenario
+from gcs_planner.planning.terrain import Terrain
 
 REPORT_VERSION = 1
 
@@ -34,11 +36,25 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
-def build_report(result: PlanResult, scenario: Scenario | None = None) -> dict[str, Any]:
+def build_report(
+    result: PlanResult, scenario: Scenario | None = None, terrain: Terrain | None = None
+) -> dict[str, Any]:
     """status, feasible, algorithm, seed, runtime_s, cost{total, length, threat, altitude,
-    smoothness, violation}, nodes_local, path_local ([x_m, y_m, alt_amsl_m] lists), min_agl_m,
-    max_agl_m, min_threat_clearance_m (null without threats), history, plus the budget,
-    parameters, reasons and the scenario's name. NaN and infinities are written as null."""
+    smoothness, violation, optimiser_violation}, nodes_local, path_local ([x_m, y_m,
+    alt_amsl_m] lists), min_agl_m, max_agl_m, min_threat_clearance_m (null without threats),
+    history, plus the budget, parameters, reasons, the scenario's name, and `attempts` (one
+    entry per optimiser run: nodes, cost, feasible, violation_m, retry_reason) with `retried`
+    true when the planner ran again with more nodes. NaN and infinities are written as null.
+
+    With the scenario and its terrain: `fence` (a feasible plan's geofence: `circles` with
+    the threat index, `polygons`, `left_out` [{threat, reason}], `path_inside` and `reasons`;
+    null when infeasible) and `rally` (the scenario's rally points with their position and
+    altitude above home as uploaded; [] without any).
+
+    `cost.violation` is the exact violation (m) of the verified flown path, 0 exactly when
+    `feasible`; `cost.optimiser_violation` is what the optimiser's sampled cost saw on the
+    node path (the other cost terms are the node path's too). `min_agl_m`, `max_agl_m` and
+    `min_threat_clearance_m` are exact figures of the flown path."""
     cost = result.cost
     report: dict[str, Any] = {
         "report_version": REPORT_VERSION,
@@ -57,6 +73,7 @@ def build_report(result: PlanResult, scenario: Scenario | None = None) -> dict[s
             "altitude": _number(cost.altitude),
             "smoothness": _number(cost.smoothness),
             "violation": _number(cost.violation),
+            "optimiser_violation": _number(cost.optimiser_violation),
         },
         "nodes_local": _points(result.nodes_local),
         "path_local": _points(result.path_local),
@@ -73,5 +90,28 @@ def build_report(result: PlanResult, scenario: Scenario | None = None) -> dict[s
         "seeded": bool(result.seeded),
         "evaluations": int(result.evaluations),
         "parameters": _jsonable(dict(result.parameters)),
+        "retried": result.retried,
+        "attempts": [
+            {
+                "nodes": int(attempt.nodes),
+                "cost": _number(attempt.cost),
+                "feasible": bool(attempt.feasible),
+                "violation_m": _number(attempt.violation_m),
+                "retry_reason": attempt.retry_reason,
+            }
+            for attempt in result.attempts
+        ],
     }
+    report["fence"], report["rally"] = _fence_and_rally(result, scenario, terrain)
     return report
+
+
+def _fence_and_rally(
+    result: PlanResult, scenario: Scenario | None, terrain: Terrain | None
+) -> tuple[dict[str, Any] | None, list[dict[str, Any]]]:
+    if scenario is None or terrain is None:
+        return None, []
+    rally = rally_report(plan_rally(scenario, terrain))
+    if not result.feasible:
+        return None, rally
+    return fence_report(plan_fence(scenario, terrain, result)), rally

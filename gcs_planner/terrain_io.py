@@ -2,6 +2,8 @@
 and inline grids, and scenario files. Every failure is a `ScenarioError` naming the field.
 
 The product never reads `../shared`: the builtin terrain comes from matplotlib's sample data.
+Given `max_cells`, a file's grid shape is read from its header and a larger grid is refused with
+`GridTooLargeError` before anything is decoded (a small compressed file can hold a huge grid).
 """
 
 from __future__ import annotations
@@ -23,6 +25,10 @@ from numpy.typing import NDArray
 from gcs_planner.planning.errors import ScenarioError
 from gcs_planner.planning.problem import ScenarioLimits, check_limits
 from gcs_planner.planning.scenario import (
+    MAX_ALTITUDE_M,
+    MAX_CELL_SIZE_M,
+    MIN_ALTITUDE_M,
+    MIN_CELL_SIZE_M,
     BuiltinTerrain,
     CellSize,
     FileTerrain,
@@ -40,6 +46,24 @@ StoredLookup = Callable[[str], Terrain]
 FIELD = "terrain.file"
 SUFFIXES = (".tif", ".tiff", ".hgt", ".asc", ".npy")
 _GEOGRAPHIC_MODEL = 2  # GTModelTypeGeoKey: latitude/longitude grid in degrees
+
+
+class GridTooLargeError(ScenarioError):
+    """A terrain file whose grid (from its header) has more cells than allowed."""
+
+    def __init__(self, cells: int, max_cells: int) -> None:
+        super().__init__(FIELD, f"the grid has {cells} cells, over the limit of {max_cells}")
+        self.cells = cells
+        self.max_cells = max_cells
+
+    def __reduce__(self) -> tuple[type[GridTooLargeError], tuple[int, int]]:  # type: ignore[override]
+        return (GridTooLargeError, (self.cells, self.max_cells))
+
+
+def _check_cells(shape: tuple[int, ...], max_cells: int | None) -> None:
+    cells = math.prod(int(size) for size in shape)
+    if max_cells is not None and cells > max_cells:
+        raise GridTooLargeError(cells, max_cells)
 
 
 def metres_per_degree(lat_deg: float) -> tuple[float, float]:
@@ -62,11 +86,32 @@ def _cells(cell_size_m: CellSize | None, field: str) -> tuple[float, float] | No
     return sizes
 
 
+def _check_cell_sizes(cells: tuple[float, float], field: str) -> None:
+    for size in cells:
+        if not (math.isfinite(size) and MIN_CELL_SIZE_M <= size <= MAX_CELL_SIZE_M):
+            reason = f"cell size {size} m is outside [{MIN_CELL_SIZE_M}, {MAX_CELL_SIZE_M}] m"
+            raise ScenarioError(field, reason)
+
+
+def _check_elevations(grid: NDArray[np.float64], field: str) -> None:
+    """Finite elevations must be physical; no-data and NaN cells are reported by the limits."""
+    outside = np.isfinite(grid) & ((grid < MIN_ALTITUDE_M) | (grid > MAX_ALTITUDE_M))
+    if outside.any():
+        row, col = np.argwhere(outside)[0]
+        raise ScenarioError(
+            field,
+            f"{int(outside.sum())} cells are outside [{MIN_ALTITUDE_M}, {MAX_ALTITUDE_M}] m AMSL "
+            f"(first at row {row}, col {col}: {grid[row, col]} m)",
+        )
+
+
 def _make(grid: NDArray[np.float64], cells: tuple[float, float] | None, field: str) -> Terrain:
     if cells is None:
         raise ScenarioError(field, "this format carries no cell size: give cell_size_m")
     if grid.ndim != 2 or min(grid.shape) < 2:
         raise ScenarioError(field, f"needs a 2-D grid of at least 2 x 2, got shape {grid.shape}")
+    _check_cell_sizes(cells, field)
+    _check_elevations(grid, field)
     return Terrain(grid, cells[0], cells[1])
 
 
@@ -91,11 +136,13 @@ def _quiet_tifffile() -> Iterator[None]:
         tiff_logger.removeFilter(note_filter)
 
 
-def _read_tiff(data: bytes, override: tuple[float, float] | None) -> Terrain:
+def _read_tiff(data: bytes, override: tuple[float, float] | None, max_cells: int | None) -> Terrain:
     import tifffile
 
     with _quiet_tifffile(), tifffile.TiffFile(io.BytesIO(data)) as tif:
         page = tif.pages[0]
+        _check_cells(tuple(page.shape), max_cells)
+        _check_cells(tuple(page.chunks), max_cells)  # one tile: its decode buffer
         grid = np.asarray(page.asarray(), dtype=np.float64)
         tags = {tag.name: tag.value for tag in page.tags.values()}  # type: ignore[union-attr]
     grid = np.squeeze(grid)
@@ -130,11 +177,14 @@ def _model_type(geokeys: tuple[int, ...]) -> int | None:
     return None
 
 
-def _read_hgt(data: bytes, filename: str, override: tuple[float, float] | None) -> Terrain:
+def _read_hgt(
+    data: bytes, filename: str, override: tuple[float, float] | None, max_cells: int | None
+) -> Terrain:
     samples = len(data) // 2
     side = math.isqrt(samples)
     if side * side != samples or side < 2 or len(data) % 2:
         raise ScenarioError(FIELD, f"{filename}: an SRTM .hgt file holds a square of int16")
+    _check_cells((side, side), max_cells)
     grid = np.frombuffer(data, dtype=">i2").reshape(side, side).astype(np.float64)
     grid[grid == -32768] = np.nan
     cells = override
@@ -150,7 +200,7 @@ def _read_hgt(data: bytes, filename: str, override: tuple[float, float] | None) 
     return _make(grid, cells, FIELD)
 
 
-def _read_asc(data: bytes, override: tuple[float, float] | None) -> Terrain:
+def _read_asc(data: bytes, override: tuple[float, float] | None, max_cells: int | None) -> Terrain:
     try:
         lines = data.decode("ascii").splitlines()
     except UnicodeDecodeError:
@@ -165,6 +215,9 @@ def _read_asc(data: bytes, override: tuple[float, float] | None) -> Terrain:
         body_start += 1
     try:
         ncols, nrows = int(header["ncols"]), int(header["nrows"])
+        if min(ncols, nrows) < 2:
+            raise ScenarioError(FIELD, f"ESRI ASCII grid of {nrows} x {ncols}: needs 2 x 2")
+        _check_cells((ncols, nrows), max_cells)
         if "cellsize" in header:
             dx = dy = float(header["cellsize"])
         else:
@@ -172,6 +225,8 @@ def _read_asc(data: bytes, override: tuple[float, float] | None) -> Terrain:
         values = np.array(" ".join(lines[body_start:]).split(), dtype=np.float64)
     except KeyError as exc:
         raise ScenarioError(FIELD, f"ESRI ASCII grid header lacks {exc.args[0]}") from None
+    except ScenarioError:
+        raise
     except ValueError as exc:
         raise ScenarioError(FIELD, f"ESRI ASCII grid is not numeric: {exc}") from None
     if values.size != ncols * nrows:
@@ -182,32 +237,52 @@ def _read_asc(data: bytes, override: tuple[float, float] | None) -> Terrain:
     return _make(grid, override or (dx, dy), FIELD)
 
 
-def _read_npy(data: bytes, override: tuple[float, float] | None) -> Terrain:
+def _npy_shape(data: bytes) -> tuple[int, ...]:
+    stream = io.BytesIO(data)
+    version = np.lib.format.read_magic(stream)
+    if version == (1, 0):
+        shape, _, _ = np.lib.format.read_array_header_1_0(stream)
+    else:
+        shape, _, _ = np.lib.format.read_array_header_2_0(stream)
+    return tuple(int(size) for size in shape)
+
+
+def _read_npy(data: bytes, override: tuple[float, float] | None, max_cells: int | None) -> Terrain:
+    try:
+        shape = _npy_shape(data)
+    except (ValueError, OSError, TypeError):
+        raise ScenarioError(FIELD, "not a .npy file (no valid header)") from None
+    _check_cells(shape, max_cells)
     try:
         array = np.load(io.BytesIO(data), allow_pickle=False)
         grid = np.asarray(array, dtype=np.float64)
-    except (ValueError, OSError, TypeError) as exc:
-        raise ScenarioError(FIELD, f"not a numeric .npy array: {exc}") from None
+    except (ValueError, OSError, TypeError):
+        raise ScenarioError(FIELD, "not a numeric .npy array") from None
     return _make(grid, override, FIELD)
 
 
-def read_terrain_bytes(data: bytes, filename: str, cell_size_m: CellSize | None) -> Terrain:
-    """Decode a DEM file's bytes; the format comes from the file name's suffix."""
+def read_terrain_bytes(
+    data: bytes, filename: str, cell_size_m: CellSize | None, max_cells: int | None = None
+) -> Terrain:
+    """Decode a DEM file's bytes; the format comes from the file name's suffix.
+
+    With `max_cells`, a grid larger than that is refused from the header, before decoding."""
     override = _cells(cell_size_m, "terrain.cell_size_m")
     suffix = Path(filename).suffix.lower()
     try:
         if suffix in (".tif", ".tiff"):
-            return _read_tiff(data, override)
+            return _read_tiff(data, override, max_cells)
         if suffix == ".hgt":
-            return _read_hgt(data, filename, override)
+            return _read_hgt(data, filename, override, max_cells)
         if suffix == ".asc":
-            return _read_asc(data, override)
+            return _read_asc(data, override, max_cells)
         if suffix == ".npy":
-            return _read_npy(data, override)
-    except ScenarioError:
+            return _read_npy(data, override, max_cells)
+    except (ScenarioError, MemoryError):
         raise
-    except Exception as exc:  # noqa: BLE001 - any decoder failure is bad input, named
-        raise ScenarioError(FIELD, f"cannot decode {filename}: {exc}") from None
+    except Exception:  # noqa: BLE001 - any decoder failure is bad input; its text is internal
+        reason = f"cannot decode {filename}: damaged, or not a {suffix} file this reader supports"
+        raise ScenarioError(FIELD, reason) from None
     raise ScenarioError(FIELD, f"unknown terrain format {suffix!r}; use one of {SUFFIXES}")
 
 

@@ -85,7 +85,7 @@ def build_mission(
     flown_x, flown_y = local.to_local(lat_e7 / DEG_E7, lon_e7 / DEG_E7)
     vertices = np.column_stack([flown_x, flown_y, path[:, 2]])
     ground = np.asarray(ground_amsl_m(vertices[:, 0], vertices[:, 1]), dtype=np.float64)
-    home_amsl_m = to_float32(round(float(ground[0]), 3), "home altitude")
+    home_amsl_m = _home_altitude(float(ground[0]))
     # Altitudes as the items carry them (1 mm steps, float32 on the wire), and the vertices
     # flown at exactly those.
     z_m = np.round(alt_in_frame(path[:, 2], frame, home_amsl_m, ground), 3)
@@ -117,6 +117,24 @@ def build_mission(
         options=options,
         max_deviation_m=deviation,
     )
+
+
+def home_altitude_m(
+    x_m: float, y_m: float, origin_lat_deg: float, origin_lon_deg: float, ground_amsl_m: GroundFn
+) -> float:
+    """The home altitude (AMSL) `build_mission` gives a path starting at local (x_m, y_m): the
+    ground under the degE7 position of the start, to the millimetre, as float32 carries it.
+    Rally points are uploaded relative to it."""
+    local = LocalFrame(origin_lat_deg, origin_lon_deg)
+    lat_deg, lon_deg = local.to_geodetic(np.array([x_m]), np.array([y_m]))
+    lat_e7, lon_e7 = quantize_e7(lat_deg, lon_deg)
+    flown_x, flown_y = local.to_local(lat_e7 / DEG_E7, lon_e7 / DEG_E7)
+    ground = np.asarray(ground_amsl_m(np.atleast_1d(flown_x), np.atleast_1d(flown_y)))
+    return _home_altitude(float(ground.reshape(-1)[0]))
+
+
+def _home_altitude(ground_m: float) -> float:
+    return to_float32(round(ground_m, 3), "home altitude")
 
 
 class _Legs:

@@ -14,6 +14,8 @@ import struct
 from dataclasses import dataclass, replace
 from enum import IntEnum
 
+from mission.mavlink_names import COMMAND_NAMES, FRAME_NAMES, POSITION_COMMANDS
+
 DEG_E7 = 10_000_000
 INT32_MIN = -(2**31)
 INT32_MAX = 2**31 - 1
@@ -29,6 +31,43 @@ class Frame(IntEnum):
     GLOBAL_RELATIVE_ALT_INT = 6
     GLOBAL_TERRAIN_ALT = 10
     GLOBAL_TERRAIN_ALT_INT = 11
+
+
+# Frames whose x/y are a latitude/longitude (WGS84) and z an altitude.
+GLOBAL_FRAMES = frozenset(
+    {
+        Frame.GLOBAL,
+        Frame.GLOBAL_RELATIVE_ALT,
+        Frame.GLOBAL_INT,
+        Frame.GLOBAL_RELATIVE_ALT_INT,
+        Frame.GLOBAL_TERRAIN_ALT,
+        Frame.GLOBAL_TERRAIN_ALT_INT,
+    }
+)
+
+
+def frame_name(frame: int) -> str:
+    """`GLOBAL_RELATIVE_ALT_INT` for 6; `frame 99` for a number MAV_FRAME does not define."""
+    return FRAME_NAMES.get(int(frame), f"frame {int(frame)}")
+
+
+def command_name(command: int) -> str:
+    """`NAV_WAYPOINT` for 16; `command 9999` for a number MAV_CMD does not define."""
+    return COMMAND_NAMES.get(int(command), f"command {int(command)}")
+
+
+def is_known_frame(frame: int) -> bool:
+    return int(frame) in FRAME_NAMES
+
+
+def is_known_command(command: int) -> bool:
+    return int(command) in COMMAND_NAMES
+
+
+def has_position(frame: int, command: int) -> bool:
+    """True when the item's x/y are a WGS84 latitude/longitude (a positioned command in a
+    global frame): those must lie in -90..90 / -180..180 degrees."""
+    return int(frame) in GLOBAL_FRAMES and int(command) in POSITION_COMMANDS
 
 
 class Command(IntEnum):

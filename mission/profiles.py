@@ -17,7 +17,7 @@ from dataclasses import dataclass, replace
 
 from mission.formats.qgc_plan import FIRMWARE_ARDUPILOT, FIRMWARE_PX4
 from mission.frames import AltFrame, AltitudeFrameError, alt_frame_of, parse_alt_frame
-from mission.items import Command, Frame, MissionItem, renumber
+from mission.items import Command, Frame, MissionItem, command_name, frame_name, renumber
 
 
 class UnknownProfileError(ValueError):
@@ -83,18 +83,23 @@ class AutopilotProfile:
         for seq, item in enumerate(items):
             frame = alt_frame_of(item.frame)
             if frame is not None and frame not in self.alt_frames:
-                problems.append(f"seq {seq}: frame {item.frame} ({frame.value}) is not supported")
+                problems.append(
+                    f"seq {seq}: frame {frame_name(item.frame)} ({frame.value}) is not supported"
+                )
             if (
                 item.command == Command.DO_CHANGE_SPEED
                 and item.frame in self.change_speed_refused_frames
             ):
-                problems.append(f"seq {seq}: DO_CHANGE_SPEED in frame {item.frame} is refused")
+                problems.append(
+                    f"seq {seq}: DO_CHANGE_SPEED in frame {frame_name(item.frame)} is refused"
+                )
             if (
                 not self.nav_in_mission_frame
                 and item.frame == Frame.MISSION
                 and _NAV_FIRST <= item.command <= _NAV_LAST
             ):
-                problems.append(f"seq {seq}: NAV command {item.command} in frame 2 is refused")
+                name = command_name(item.command)
+                problems.append(f"seq {seq}: {name} in frame MISSION is refused")
         if problems:
             raise MissionRuleError(self.name, problems)
 

@@ -16,6 +16,8 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from gcs_planner.planning.scenario import FINITE_NUMBER
+
 LOG = logging.getLogger(__name__)
 _SOURCES = {"body", "query", "path", "header", "cookie"}
 
@@ -58,6 +60,8 @@ def _validation_errors(exc: RequestValidationError) -> list[dict[str, Any]]:
     for error in exc.errors():
         loc = tuple(part if isinstance(part, int) else str(part) for part in error.get("loc", ()))
         message = str(error.get("msg", "invalid value")).removeprefix("Value error, ")
+        if error.get("type") == "finite_number":  # JSON's NaN and Infinity extensions
+            message = FINITE_NUMBER
         item = field_error(loc, message, str(error.get("type", "value_error")))
         tag = next((i for i, part in enumerate(loc) if _is_tag(part)), None)
         if tag is None:

@@ -1,8 +1,9 @@
-"""The work limits a plan request must keep (settings `max_*`), checked before it is queued."""
+"""The work limits a plan request must keep (settings `max_*`), checked before it is queued.
+
+NaN and infinities never get this far: the request models refuse them (`allow_inf_nan=False`)."""
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 from gcs_planner.api.errors import field_error
@@ -21,7 +22,7 @@ def plan_request_errors(
     request: PlanCreate, settings: Settings, terrains: TerrainRepository
 ) -> list[dict[str, Any]]:
     """Every limit the request breaks and every terrain id it names that is not stored."""
-    errors = non_finite_errors(request.model_dump(), ("body",))
+    errors: list[dict[str, Any]] = []
     for name, value, limit in (
         ("particles", request.particles, settings.max_particles),
         ("iterations", request.iterations, settings.max_iterations),
@@ -56,17 +57,6 @@ def plan_request_errors(
         )
     errors.extend(mission_errors(request))
     return errors
-
-
-def non_finite_errors(value: Any, loc: tuple[str | int, ...]) -> list[dict[str, Any]]:
-    """JSON's NaN/Infinity extensions parse as floats: refuse them wherever they appear."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return [field_error(loc, "must be a finite number", "finite_number")]
-    if isinstance(value, dict):
-        return [e for key, item in value.items() for e in non_finite_errors(item, (*loc, key))]
-    if isinstance(value, list | tuple):
-        return [e for i, item in enumerate(value) for e in non_finite_errors(item, (*loc, i))]
-    return []
 
 
 def mission_errors(request: PlanCreate) -> list[dict[str, Any]]:

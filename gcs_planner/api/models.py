@@ -6,6 +6,8 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from gcs_planner.jobs.status import JobStatus, UploadStatus
+from gcs_planner.planning import defaults as plan_defaults
 from gcs_planner.planning.scenario import (
     BuiltinTerrain,
     GridTerrain,
@@ -14,8 +16,7 @@ from gcs_planner.planning.scenario import (
     SyntheticTerrain,
 )
 
-PlanStatus = Literal["queued", "running", "feasible", "infeasible", "failed", "cancelled"]
-UploadStatus = Literal["queued", "running", "verified", "failed"]
+PlanStatus = JobStatus  # the one job-status vocabulary, shared with storage and the pool
 FILE_TERRAIN_REFUSED = (
     "a terrain file path is not accepted over HTTP: upload the DEM to POST /v1/terrains "
     'and use {"id": "<terrain id>"}'
@@ -23,7 +24,7 @@ FILE_TERRAIN_REFUSED = (
 
 
 class _Create(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
 class HttpScenario(Scenario):
@@ -54,10 +55,12 @@ class MissionCreate(_Create):
 class PlanCreate(_Create):
     scenario: HttpScenario
     algorithm: Literal["ipso", "pso", "ldwpso", "cpso"] = "ipso"
-    particles: int = Field(default=500, ge=2)
-    iterations: int = Field(default=200, ge=1)
-    nodes: int = Field(default=20, ge=2)
-    seed: int = Field(default=1, ge=0, le=2**32 - 1)
+    particles: int = Field(default=plan_defaults.PARTICLES, ge=plan_defaults.MIN_PARTICLES)
+    iterations: int = Field(default=plan_defaults.ITERATIONS, ge=plan_defaults.MIN_ITERATIONS)
+    nodes: int = Field(default=plan_defaults.NODES, ge=plan_defaults.MIN_NODES)
+    seed: int = Field(
+        default=plan_defaults.SEED, ge=plan_defaults.MIN_SEED, le=plan_defaults.MAX_SEED
+    )
     mission: MissionCreate = MissionCreate()
 
 
@@ -103,6 +106,10 @@ class PlanEvent(BaseModel):
     of: int = 0
     best_cost: float | None = None
     error: str | None = None
+    best_path: list[list[float]] | None = Field(
+        default=None,
+        description="the current best path's free nodes, [x_m, y_m] each (some progress events)",
+    )
 
 
 class TerrainPublic(BaseModel):
@@ -125,8 +132,128 @@ class VehiclePublic(BaseModel):
     target_component: int
 
 
+VehicleCommand = Literal["arm", "disarm", "start", "hold", "resume", "rtl", "land", "set_current"]
+
+
+class PositionPublic(BaseModel):
+    lat_deg: float
+    lon_deg: float
+    alt_amsl_m: float
+    alt_rel_m: float
+
+
+class VelocityPublic(BaseModel):
+    north: float
+    east: float
+    down: float
+
+
+class MissionProgressPublic(BaseModel):
+    current_seq: int | None
+    total: int | None = Field(description="items on the vehicle; null when it does not say")
+    state: str = Field(description="MISSION_STATE name, lower case (unknown when not sent)")
+
+
+class BatteryPublic(BaseModel):
+    voltage_v: float | None
+    remaining_pct: int | None
+
+
+class FencePublic(BaseModel):
+    breached: bool
+    breach_count: int
+
+
+class VehicleStatePublic(BaseModel):
+    """What the vehicle last said; null where it never said."""
+
+    connected: bool = Field(description="a heartbeat within 3 s")
+    last_heartbeat_s: float | None = Field(description="age of the last heartbeat, seconds")
+    autopilot: str | None
+    vehicle_type: str | None
+    armed: bool | None
+    mode: str | None = Field(description="the flight mode's name, per autopilot")
+    position: PositionPublic | None
+    velocity_m_s: VelocityPublic | None
+    heading_deg: float | None
+    mission: MissionProgressPublic
+    last_reached_seq: int | None
+    battery: BatteryPublic
+    fence: FencePublic
+
+
+class VehicleLinkPublic(BaseModel):
+    open: bool = Field(description="the service holds an open link to the vehicle")
+    opens: int = Field(description="how many times the link was opened since the service started")
+    error: str | None = Field(description="why it is not open, or why it was last reopened")
+
+
+class VehicleDetail(VehiclePublic):
+    link: VehicleLinkPublic
+    state: VehicleStatePublic
+
+
+class VehicleEvent(VehicleStatePublic):
+    """The data of one server-sent event of `GET /v1/vehicles/{name}/events`."""
+
+    changed: list[str] = Field(description="the watched fields that changed (change events)")
+
+
+class TrackPointPublic(BaseModel):
+    t_s: float = Field(description="UNIX time the service received the position, seconds")
+    lat_deg: float
+    lon_deg: float
+    alt_amsl_m: float
+    alt_rel_m: float
+
+
+class VehicleTrack(BaseModel):
+    vehicle: str
+    now_s: float = Field(description="the service's UNIX time: pass it as since_s next time")
+    capacity: int = Field(description="the most positions the service keeps")
+    points: list[TrackPointPublic]
+
+
+class CommandCreate(_Create):
+    command: VehicleCommand
+    seq: int | None = Field(
+        default=None, ge=0, le=65535, description="set_current only: the item to fly next"
+    )
+
+
+class CommandResult(BaseModel):
+    vehicle: str
+    command: VehicleCommand
+    mav_command: str = Field(description="the MAVLink command sent, e.g. COMPONENT_ARM_DISARM")
+    result: str = Field(description="the COMMAND_ACK result name")
+    attempts: int
+    via: str = Field(description="COMMAND_LONG, or MISSION_SET_CURRENT (legacy fallback)")
+
+
+class CommandRefusal(BaseModel):
+    detail: str
+    result: str | None = Field(description="the COMMAND_ACK result name (MAV_RESULT)")
+
+
+UploadPartName = Literal["mission", "fence", "rally"]
+
+
 class UploadCreate(_Create):
     vehicle: str = Field(min_length=1, max_length=64)
+    parts: list[UploadPartName] | None = Field(
+        default=None,
+        min_length=1,
+        max_length=3,
+        description="which lists to upload, each with its mission_type (default: every part "
+        "the plan has; uploaded in the order mission, fence, rally)",
+    )
+
+    @field_validator("parts")
+    @classmethod
+    def _distinct(cls, parts: list[str] | None) -> list[str] | None:
+        if parts is not None and len(set(parts)) != len(parts):
+            raise ValueError("must not name a part twice")
+        return parts
 
 
 class UploadCreated(BaseModel):
@@ -144,6 +271,21 @@ class Readback(BaseModel):
     differences: list[str]
 
 
+class UploadPart(BaseModel):
+    """One part of an upload: uploaded with its mission_type and verified by read-back."""
+
+    part: UploadPartName
+    mission_type: int
+    status: Literal["verified", "failed", "not_sent"]
+    items: int = Field(description="items in the part")
+    items_sent: int | None
+    ack_code: int | None = None
+    ack_name: str | None = None
+    timed_out: bool = False
+    error: str | None = None
+    readback: Readback | None = None
+
+
 class UploadPublic(BaseModel):
     id: str
     plan_id: str
@@ -156,6 +298,7 @@ class UploadPublic(BaseModel):
     timed_out: bool
     error: str | None
     readback: Readback | None
+    parts: list[UploadPart] = Field(default_factory=list, description="the outcome per part")
 
 
 class Health(BaseModel):

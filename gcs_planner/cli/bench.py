@@ -6,22 +6,26 @@ import argparse
 import sys
 from pathlib import Path
 
-from gcs_planner.benchmarks.experiment import run_table2
-from gcs_planner.benchmarks.scenarios import load_bench_scenario
+from gcs_planner.cli.arguments import Subparsers, add_command
 from gcs_planner.cli.errors import EXIT_OK, BadInputError
-from gcs_planner.planning.errors import ScenarioError
 
 
-def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    bench = subparsers.add_parser("bench", help="benchmarks: the paper's Table 2 and figures")
-    commands = bench.add_subparsers(title="benchmarks", metavar="BENCHMARK")
-    table2 = commands.add_parser(
-        "table2",
-        help="4 algorithms x seeded runs (N=500, T=200, D=20), ablation, figures",
-        description="Reproduce the paper's Table 2 (paper-faithful pso, ldwpso, cpso, ipso), the "
-        "IPSO ablation and the product's default ipso; write table2.md and the figures to --out.",
+def register(subparsers: Subparsers) -> None:
+    bench = add_command(
+        subparsers,
+        "bench",
+        "benchmarks: the paper's Table 2 and figures",
+        "Benchmarks that reproduce the paper's experiments (see bench/ for the others).",
     )
-    table2.add_argument("--runs", type=int, default=50, help="seeded runs per variant (50)")
+    commands: Subparsers = bench.add_subparsers(title="benchmarks", metavar="BENCHMARK")
+    table2 = add_command(
+        commands,
+        "table2",
+        "4 algorithms x seeded runs (N=500, T=200, D=20), ablation, figures",
+        "Reproduce the paper's Table 2 (paper-faithful pso, ldwpso, cpso, ipso), the IPSO "
+        "ablation and the\nproduct's default ipso; write table2.md and the figures to --out.",
+    )
+    table2.add_argument("--runs", type=int, default=50, help="seeded runs per variant")
     table2.add_argument(
         "--scenario",
         type=Path,
@@ -29,14 +33,12 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         help="scenario JSON (default: the built-in one over the bundled Jacksboro DEM)",
     )
     table2.add_argument("--out", type=Path, default=Path("bench-output"), help="output folder")
-    table2.add_argument("--particles", type=int, default=500, help="swarm size N (500)")
-    table2.add_argument("--iterations", type=int, default=200, help="iterations T (200)")
-    table2.add_argument("--nodes", type=int, default=20, help="free path nodes D (20)")
-    table2.add_argument("--seed0", type=int, default=0, help="seed of the first run (0)")
+    table2.add_argument("--particles", type=int, default=500, help="swarm size N")
+    table2.add_argument("--iterations", type=int, default=200, help="iterations T")
+    table2.add_argument("--nodes", type=int, default=20, help="free path nodes D")
+    table2.add_argument("--seed0", type=int, default=0, help="seed of the first run")
     table2.add_argument("--no-ablation", action="store_true", help="skip the ablation rows")
-    table2.add_argument(
-        "--no-product", action="store_true", help="skip the product's ipso rows"
-    )
+    table2.add_argument("--no-product", action="store_true", help="skip the product's ipso rows")
     table2.add_argument("--quiet", action="store_true", help="no progress on stderr")
     table2.set_defaults(handler=run)
     bench.set_defaults(handler=lambda _args: _usage(bench))
@@ -56,6 +58,10 @@ def _progress(name: str, done: int, total: int) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from gcs_planner.benchmarks.experiment import run_table2
+    from gcs_planner.benchmarks.scenarios import load_bench_scenario
+    from gcs_planner.planning.errors import ScenarioError
+
     for name in ("runs", "particles", "iterations", "nodes"):
         if getattr(args, name) < 1:
             raise BadInputError(f"--{name}: must be at least 1, got {getattr(args, name)}")

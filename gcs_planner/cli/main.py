@@ -1,71 +1,29 @@
-"""Entry point of the `gcs-planner` command: builds the parser from the command modules."""
+"""Entry point of the `gcs-planner` command (the console script calls `main`).
+
+Kept tiny on purpose: everything else is imported inside `main`'s `try`, so that Ctrl-C at any
+instant, even while the modules load, ends with "interrupted" and exit 130, never a traceback.
+"""
 
 from __future__ import annotations
 
-import argparse
-import importlib
 import sys
-from collections.abc import Callable, Sequence
-from typing import Protocol, TypeAlias, cast
+from collections.abc import Sequence
 
-from gcs_planner import __version__
-from gcs_planner.cli.errors import EXIT_BAD_INPUT, BadInputError
-
-# Each module registers one or more subcommands through `register(subparsers)`.
-COMMAND_MODULES = (
-    "gcs_planner.cli.plan",
-    "gcs_planner.cli.convert",
-    "gcs_planner.cli.vehicle",
-    "gcs_planner.cli.serve",
-    "gcs_planner.cli.demo",
-    "gcs_planner.cli.bench",
-    "gcs_planner.cli.schema",
-)
-
-Handler = Callable[[argparse.Namespace], int]
-Subparsers: TypeAlias = "argparse._SubParsersAction[argparse.ArgumentParser]"
-
-
-class _CommandModule(Protocol):
-    def register(self, subparsers: Subparsers) -> None: ...
-
-
-class _Parser(argparse.ArgumentParser):
-    """An argparse parser whose usage errors exit with the project's bad-input code (2)."""
-
-    def error(self, message: str) -> None:  # type: ignore[override]
-        self.print_usage(sys.stderr)
-        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(
-        prog="gcs-planner",
-        description="Plan safe UAV paths with IPSO and fly them as MAVLink missions.",
-    )
-    parser.add_argument("--version", action="version", version=f"gcs-planner {__version__}")
-    subparsers = cast(
-        "Subparsers",
-        parser.add_subparsers(title="commands", metavar="COMMAND", parser_class=_Parser),
-    )
-    for name in COMMAND_MODULES:
-        module = cast(_CommandModule, importlib.import_module(name))
-        module.register(subparsers)
-    return parser
+EXIT_INTERRUPTED = 130  # gcs_planner.cli.errors.EXIT_INTERRUPTED, not imported: see above
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    handler: Handler | None = getattr(args, "handler", None)
-    if handler is None:
-        parser.print_help()
-        return EXIT_BAD_INPUT
     try:
-        return handler(args)
-    except BadInputError as exc:
-        print(f"gcs-planner: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        from gcs_planner.cli.app import run
+
+        return run(argv)
     except KeyboardInterrupt:
-        print("gcs-planner: interrupted", file=sys.stderr)
-        return 130
+        return _interrupted()
+
+
+def _interrupted() -> int:
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not interrupt the exit
+    print("gcs-planner: interrupted", file=sys.stderr)
+    return EXIT_INTERRUPTED

@@ -2,36 +2,51 @@
 
 Settings come from `GCS_PLANNER_*` environment variables; the options here override them.
 The API token is read from the environment only (`GCS_PLANNER_API_TOKEN`), never from argv.
+Everything that can fail is checked before the service claims to serve: the settings, every
+configured vehicle's connection string, the database, and the address (the listening socket is
+bound here and handed to uvicorn). A port already taken exits 1; bad input exits 2.
 """
 
 from __future__ import annotations
 
 import argparse
-import sqlite3
+import errno
+import socket
+import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from pydantic import ValidationError
+from gcs_planner.cli.arguments import Subparsers, add_command, choice
+from gcs_planner.cli.choices import LOG_LEVELS
+from gcs_planner.cli.errors import EXIT_FAILURE, EXIT_OK, BadInputError
 
-from gcs_planner.cli.errors import EXIT_OK, BadInputError
-from gcs_planner.core.config import Settings, VehicleConfig, parse_vehicle_option
-from gcs_planner.storage.db import Database
+if TYPE_CHECKING:
+    from gcs_planner.core.config import Settings, VehicleConfig
 
-LOG_LEVELS = ("critical", "error", "warning", "info", "debug")
 GRACEFUL_SHUTDOWN_S = 5
 
 
-def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = subparsers.add_parser(
+class PortTakenError(Exception):
+    """Another program listens on the address `serve` was asked to use."""
+
+
+def register(subparsers: Subparsers) -> None:
+    parser = add_command(
+        subparsers,
         "serve",
-        help="run the planning service (REST API, worker pool, SQLite)",
-        description="Serve the planner over HTTP. Environment: GCS_PLANNER_* (docs/service.md).",
+        "run the planning service (REST API, worker pool, SQLite)",
+        "Serve the planner over HTTP. Environment: GCS_PLANNER_* (docs/service.md); the options "
+        "override it.\nExit 1 when the port is taken, 2 on bad settings.",
     )
-    parser.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
-    parser.add_argument("--port", type=int, default=8000, help="TCP port (default 8000)")
-    parser.add_argument("--db", type=Path, help="SQLite database file")
-    parser.add_argument("--data-dir", type=Path, help="folder for the default database")
-    parser.add_argument("--workers", type=int, help="plan worker processes")
+    parser.add_argument("--host", default="127.0.0.1", help="address to bind")
+    parser.add_argument("--port", type=int, default=8000, help="TCP port")
+    parser.add_argument(
+        "--db", type=Path, help="SQLite database file (default: DATA_DIR/gcs-planner.sqlite)"
+    )
+    parser.add_argument(
+        "--data-dir", type=Path, help="folder of the default database (default: ./data)"
+    )
+    parser.add_argument("--workers", type=int, help="plan worker processes (default: 1)")
     parser.add_argument(
         "--vehicle",
         action="append",
@@ -40,12 +55,18 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         help="a vehicle to upload to (repeatable), e.g. copter=udpout:127.0.0.1:14550,ardupilot",
     )
     parser.add_argument("--vehicles-file", type=Path, help="TOML or JSON file with [[vehicles]]")
-    parser.add_argument("--log-level", choices=LOG_LEVELS, default="info")
+    parser.add_argument(
+        "--log-level", type=choice, choices=LOG_LEVELS, default="info", help="uvicorn's log level"
+    )
     parser.set_defaults(handler=run)
 
 
 def settings_from_args(args: argparse.Namespace) -> Settings:
     """The environment's settings with the command line's options on top."""
+    from pydantic import ValidationError
+
+    from gcs_planner.core.config import Settings, parse_vehicle_option
+
     if not 0 < args.port < 65536:
         raise BadInputError(f"--port {args.port}: must be 1..65535")
     overrides: dict[str, Any] = {}
@@ -56,11 +77,11 @@ def settings_from_args(args: argparse.Namespace) -> Settings:
     if args.vehicles_file is not None:
         overrides["vehicles_file"] = args.vehicles_file
     try:
-        vehicles: list[VehicleConfig] = [parse_vehicle_option(text) for text in args.vehicle]
+        vehicles = [parse_vehicle_option(text) for text in args.vehicle]
         settings = Settings(**overrides)
         if vehicles:
             settings = settings.model_copy(update={"vehicles": [*settings.vehicles, *vehicles]})
-        settings.all_vehicles()
+        check_vehicle_urls(settings.all_vehicles())
     except ValidationError as exc:
         first = exc.errors()[0]
         field = ".".join(str(part) for part in first["loc"])
@@ -70,28 +91,74 @@ def settings_from_args(args: argparse.Namespace) -> Settings:
     return settings
 
 
+def check_vehicle_urls(vehicles: list[VehicleConfig]) -> None:
+    """Refuse at start a vehicle whose connection string could never be opened."""
+    from mission.link.urls import parse_url
+
+    for vehicle in vehicles:
+        try:
+            parse_url(vehicle.url)
+        except ValueError as exc:
+            raise BadInputError(f"vehicle {vehicle.name}: {exc}") from None
+
+
 def check_database(path: Path) -> None:
     """Open (or create) the database now, so a bad path is a message, not a startup traceback."""
+    import sqlite3
+
+    from gcs_planner.storage.db import Database
+
     try:
         Database(path).create_schema()
     except (OSError, sqlite3.Error) as exc:
         raise BadInputError(f"database {path}: {exc}") from None
 
 
+def bind_listener(host: str, port: int) -> socket.socket:
+    """The service's listening socket, bound now. PortTakenError when another program has the
+    port; BadInputError when the address cannot be used at all."""
+    try:
+        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
+    except socket.gaierror as exc:
+        raise BadInputError(f"--host {host}: {exc.strerror}") from None
+    family, kind, proto, _, address = infos[0]
+    sock = socket.socket(family, kind, proto)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as uvicorn: TIME_WAIT is free
+    try:
+        sock.bind(address)
+    except OSError as exc:
+        sock.close()
+        if exc.errno == errno.EADDRINUSE:
+            raise PortTakenError(f"port {port} on {host} is taken by another program") from None
+        raise BadInputError(f"--host {host} --port {port}: cannot bind: {exc.strerror}") from None
+    return sock
+
+
 def run(args: argparse.Namespace) -> int:
-    import uvicorn
-
-    from gcs_planner.api.main import create_app
-
     settings = settings_from_args(args)
     check_database(settings.database_path)
-    app = create_app(settings)
-    print(f"gcs-planner: serving on http://{args.host}:{args.port} (db {settings.database_path})")
-    uvicorn.run(
-        app,
-        host=args.host,
-        port=args.port,
-        log_level=args.log_level,
-        timeout_graceful_shutdown=GRACEFUL_SHUTDOWN_S,  # open event streams must not block a stop
-    )
+    try:
+        listener = bind_listener(args.host, args.port)
+    except PortTakenError as exc:
+        print(f"gcs-planner: {exc}; pick another with --port", file=sys.stderr)
+        return EXIT_FAILURE
+    with listener:
+        import uvicorn
+
+        from gcs_planner.api.main import create_app
+
+        config = uvicorn.Config(
+            create_app(settings),
+            host=args.host,
+            port=args.port,
+            log_level=args.log_level,
+            timeout_graceful_shutdown=GRACEFUL_SHUTDOWN_S,  # open event streams must not block
+        )
+        server = uvicorn.Server(config)
+        where = f"http://{args.host}:{args.port}"
+        print(f"gcs-planner: serving on {where} (db {settings.database_path})", flush=True)
+        server.run(sockets=[listener])
+    if not server.started:
+        print("gcs-planner: the service did not start (see the log above)", file=sys.stderr)
+        return EXIT_FAILURE
     return EXIT_OK

@@ -1,80 +1,113 @@
-"""`upload`, `download`, `clear` and `mock-autopilot`: missions to and from a MAVLink vehicle.
+"""`upload`, `download` and `clear`: missions to and from a MAVLink vehicle.
 
 Exit codes: 0 done (an upload only when the read-back matched), 1 the vehicle or the link
-failed (the cause in one line), 2 bad input.
+failed (the cause in one line), 2 bad input. The link modules are imported by the handlers.
 """
 
 from __future__ import annotations
 
 import argparse
-import logging
-import signal
 import sys
-import threading
 from collections.abc import Callable
 from pathlib import Path
-from types import FrameType
 from typing import TYPE_CHECKING, TypeVar
 
+from gcs_planner.cli.arguments import Subparsers, add_command, choice
+from gcs_planner.cli.choices import MISSION_TYPES
 from gcs_planner.cli.errors import EXIT_FAILURE, EXIT_OK, BadInputError
-from mission.formats import MissionFormatError, load_mission_file, mission_format, save_mission_file
-from mission.items import MissionType
-from mission.link import MissionClient, MissionLinkError, connect
-from mission.link.urls import parse_url
-from mission.mock.profiles import PROFILES
+from gcs_planner.cli.progress import UploadBar
 
 if TYPE_CHECKING:
-    from mission.mock import MockAutopilot
+    from mission.items import MissionItem
+    from mission.link import MissionClient
 
 T = TypeVar("T")
-MISSION_TYPES = {
-    "mission": MissionType.MISSION,
-    "fence": MissionType.FENCE,
-    "rally": MissionType.RALLY,
-}
+URL_HELP = "udpout:HOST:PORT (to a listening vehicle or mock), udpin:/udp:HOST:PORT (listen), "
+URL_HELP += "tcp:HOST:PORT, tcpin:HOST:PORT or DEVICE,BAUD"
+LISTEN_HINT = (
+    " (a udpin:/udp: link listens and waits for the vehicle to send first; to reach a vehicle "
+    "or mock autopilot that listens, use --connect udpout:HOST:PORT)"
+)
 
 
-def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    up = subparsers.add_parser("upload", help="upload a .waypoints/.plan file and verify it")
+def register(subparsers: Subparsers) -> None:
+    up = add_command(
+        subparsers,
+        "upload",
+        "upload a .waypoints/.plan file and verify it",
+        "Upload a mission file to a vehicle with the MAVLink mission protocol, then read it "
+        "back and compare\nit item by item. Exit 0 uploaded and verified, 1 refused or timed "
+        "out, 2 bad input.",
+    )
     up.add_argument("file", metavar="FILE", type=Path, help="mission file (.waypoints or .plan)")
+    up.add_argument(
+        "--fence",
+        type=Path,
+        metavar="FILE",
+        help="also upload this geofence (.waypoints items, or a .plan's geoFence) as the "
+        "fence list",
+    )
+    up.add_argument(
+        "--rally",
+        type=Path,
+        metavar="FILE",
+        help="also upload these rally points (.waypoints items, or a .plan's rallyPoints) as "
+        "the rally list",
+    )
     _link_options(up)
     up.add_argument("--no-verify", action="store_true", help="skip the read-back comparison")
     up.set_defaults(handler=run_upload)
 
-    down = subparsers.add_parser("download", help="download the vehicle's mission to a file")
+    down = add_command(
+        subparsers,
+        "download",
+        "download the vehicle's mission to a file",
+        "Read the vehicle's mission (or fence, rally list) and write it as .waypoints or .plan.",
+    )
     _link_options(down)
-    down.add_argument("--out", type=Path, required=True, help="file to write (.waypoints/.plan)")
+    down.add_argument(
+        "--out", type=Path, required=True, help="file to write (.waypoints or .plan, by extension)"
+    )
     down.set_defaults(handler=run_download)
 
-    clear = subparsers.add_parser("clear", help="clear the vehicle's mission")
+    clear = add_command(
+        subparsers,
+        "clear",
+        "clear the vehicle's mission",
+        "Clear the vehicle's mission (or fence, rally list) with MISSION_CLEAR_ALL.",
+    )
     _link_options(clear)
     clear.set_defaults(handler=run_clear)
 
-    mock = subparsers.add_parser("mock-autopilot", help="run a mock vehicle until interrupted")
-    mock.add_argument("--listen", required=True, help="e.g. udpin:127.0.0.1:14550 (port 0: free)")
-    mock.add_argument("--profile", choices=sorted(PROFILES), default="ardupilot")
-    mock.add_argument("--system-id", type=int, default=1)
-    mock.add_argument("--home", default=None, help="LAT,LON,ALT (deg, deg, m AMSL)")
-    mock.add_argument("--capacity", type=int, default=700, help="most items it stores")
-    mock.add_argument("--state", type=Path, default=None, help="FILE.waypoints it loads and keeps")
-    mock.add_argument("--loss", type=float, default=0.0, help="drop probability, each direction")
-    mock.add_argument("--duplicate", type=float, default=0.0, help="duplicate probability")
-    mock.add_argument("--reorder", type=float, default=0.0, help="reorder probability")
-    mock.add_argument("--latency-ms", type=float, default=0.0, help="delay, each direction")
-    mock.add_argument("--reject", default=None, help="refuse uploads: NO_SPACE, DENIED, ...")
-    mock.add_argument("--seed", type=int, default=None, help="seed of the fault generator")
-    mock.add_argument("--verbose", action="store_true", help="log every message (debug)")
-    mock.set_defaults(handler=run_mock)
-
 
 def _link_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--connect", required=True, help="udpout:HOST:PORT, tcp:..., DEVICE,BAUD")
-    parser.add_argument("--target-system", type=int, default=1)
-    parser.add_argument("--target-component", type=int, default=1)
-    parser.add_argument("--timeout-s", type=float, default=1.5, help="per-message timeout")
-    parser.add_argument("--retries", type=int, default=5, help="re-sends before giving up")
-    parser.add_argument("--heartbeat-timeout-s", type=float, default=5.0)
-    parser.add_argument("--mission-type", choices=sorted(MISSION_TYPES), default="mission")
+    parser.add_argument("--connect", required=True, metavar="URL", help=URL_HELP)
+    parser.add_argument(
+        "--target-system", type=int, default=1, help="MAVLink system id of the vehicle (0..255)"
+    )
+    parser.add_argument(
+        "--target-component",
+        type=int,
+        default=1,
+        help="MAVLink component id of the autopilot (0..255)",
+    )
+    parser.add_argument("--timeout-s", type=float, default=1.5, help="per-message timeout, seconds")
+    parser.add_argument(
+        "--retries", type=int, default=5, help="re-sends of one message before giving up"
+    )
+    parser.add_argument(
+        "--heartbeat-timeout-s",
+        type=float,
+        default=5.0,
+        help="how long to wait for the vehicle's first heartbeat, seconds",
+    )
+    parser.add_argument(
+        "--mission-type",
+        type=choice,
+        choices=MISSION_TYPES,
+        default="mission",
+        help="which of the vehicle's lists",
+    )
 
 
 def _checked(name: str, value: T, ok: Callable[[T], bool], reason: str) -> T:
@@ -85,6 +118,9 @@ def _checked(name: str, value: T, ok: Callable[[T], bool], reason: str) -> T:
 
 def _open(args: argparse.Namespace) -> MissionClient:
     """Validate the link options, connect. Raises BadInputError or MissionLinkError."""
+    from mission.link import connect
+    from mission.link.urls import parse_url
+
     try:
         parse_url(args.connect)
     except ValueError as exc:
@@ -104,34 +140,95 @@ def _open(args: argparse.Namespace) -> MissionClient:
     )
 
 
-def _fail(action: str, exc: Exception) -> int:
-    print(f"gcs-planner: {action} failed: {exc}", file=sys.stderr)
+def _fail(action: str, exc: Exception, url: str | None = None) -> int:
+    from mission.link import ConnectionFailedError
+    from mission.link.urls import is_listening
+
+    hint = ""
+    if url is not None and isinstance(exc, ConnectionFailedError) and is_listening(url):
+        hint = LISTEN_HINT if "heartbeat" in str(exc) else ""
+    print(f"gcs-planner: {action} failed: {exc}{hint}", file=sys.stderr)
     return EXIT_FAILURE
 
 
-def run_upload(args: argparse.Namespace) -> int:
+def _mission_type(args: argparse.Namespace) -> int:
+    from mission.items import MissionType
+
+    return int(MissionType[args.mission_type.upper()])
+
+
+def _load(
+    option: str, path: Path, loader: Callable[[Path], list[MissionItem]]
+) -> list[MissionItem]:
+    from mission.formats import MissionFormatError
+
     try:
-        items = load_mission_file(args.file)
+        return loader(path)
     except FileNotFoundError as exc:
-        raise BadInputError(f"FILE: {args.file} does not exist") from exc
-    except (OSError, MissionFormatError) as exc:
-        raise BadInputError(f"FILE: {exc}") from exc
-    mission_type = MISSION_TYPES[args.mission_type]
+        raise BadInputError(f"{option}: {path} does not exist") from exc
+    except OSError as exc:
+        raise BadInputError(f"{option}: cannot read {path}: {exc.strerror or exc}") from exc
+    except MissionFormatError as exc:
+        raise BadInputError(f"{option}: {path}: {exc}") from exc
+
+
+def _upload_parts(args: argparse.Namespace) -> list[tuple[str, int, list[MissionItem]]]:
+    """(part name, mission_type, items) for FILE, --fence and --rally, all read and checked
+    before any link is opened."""
+    from mission.formats import load_mission_file
+    from mission.formats.fence_files import load_fence_file, load_rally_file
+    from mission.items import MissionType
+
+    extra = [(opt, p) for opt, p in (("--fence", args.fence), ("--rally", args.rally)) if p]
+    if extra and args.mission_type != "mission":
+        raise BadInputError(f"{extra[0][0]}: goes beside a mission FILE (--mission-type mission)")
+    parts = [(args.mission_type, _mission_type(args), _load("FILE", args.file, load_mission_file))]
+    if args.fence is not None:
+        parts.append(("fence", MissionType.FENCE, _load("--fence", args.fence, load_fence_file)))
+    if args.rally is not None:
+        parts.append(("rally", MissionType.RALLY, _load("--rally", args.rally, load_rally_file)))
+    return parts
+
+
+def run_upload(args: argparse.Namespace) -> int:
+    """Upload each part with its mission_type, in order, verifying each by read-back; stop at
+    the first that fails and say which parts the vehicle holds."""
+    from mission.link import MissionLinkError
+
+    parts = _upload_parts(args)
+    names = [name for name, _, _ in parts]
+    bar = UploadBar(sys.stderr)
+    done: list[str] = []
     try:
         with _open(args) as client:
-            result = client.upload(items, mission_type=mission_type, verify=not args.no_verify)
+            for name, mission_type, items in parts:
+                result = client.upload(
+                    items, mission_type=mission_type, verify=not args.no_verify, progress=bar
+                )
+                done.append(name)
+                skipped = f", seq {list(result.skipped_seqs)} not compared"
+                check = "verified by read-back" if result.verified else "not verified"
+                check += skipped if result.skipped_seqs else ""
+                print(
+                    f"{name + ': ' if len(parts) > 1 else ''}uploaded {result.items_sent} items "
+                    f"to system {args.target_system} in {result.duration_s:.2f} s "
+                    f"({result.retries} re-sends), {check}"
+                )
     except (MissionLinkError, OSError) as exc:
-        return _fail("upload", exc)
-    skipped = f", seq {list(result.skipped_seqs)} not compared" if result.skipped_seqs else ""
-    check = f"verified by read-back{skipped}" if result.verified else "not verified"
-    print(
-        f"uploaded {result.items_sent} items to system {args.target_system} in "
-        f"{result.duration_s:.2f} s ({result.retries} re-sends), {check}"
-    )
+        bar.close()
+        action = "upload"
+        if len(parts) > 1:
+            failed, left = names[len(done)], names[len(done) + 1 :]
+            action = f"upload of the {failed} (verified: {', '.join(done) or 'none'}; not sent: "
+            action += f"{', '.join(left) or 'none'})"
+        return _fail(action, exc, args.connect)
     return EXIT_OK
 
 
 def run_download(args: argparse.Namespace) -> int:
+    from mission.formats import MissionFormatError, mission_format, save_mission_file
+    from mission.link import MissionLinkError
+
     try:
         mission_format(args.out)
     except MissionFormatError as exc:
@@ -140,102 +237,21 @@ def run_download(args: argparse.Namespace) -> int:
         raise BadInputError(f"--out: folder {args.out.parent} does not exist")
     try:
         with _open(args) as client:
-            result = client.download(MISSION_TYPES[args.mission_type])
+            result = client.download(_mission_type(args))
     except (MissionLinkError, OSError) as exc:
-        return _fail("download", exc)
+        return _fail("download", exc, args.connect)
     save_mission_file(args.out, result.items)
     print(f"downloaded {len(result.items)} items to {args.out} in {result.duration_s:.2f} s")
     return EXIT_OK
 
 
 def run_clear(args: argparse.Namespace) -> int:
+    from mission.link import MissionLinkError
+
     try:
         with _open(args) as client:
-            client.clear(MISSION_TYPES[args.mission_type])
+            client.clear(_mission_type(args))
     except (MissionLinkError, OSError) as exc:
-        return _fail("clear", exc)
+        return _fail("clear", exc, args.connect)
     print(f"cleared the {args.mission_type} list of system {args.target_system}")
-    return EXIT_OK
-
-
-def _parse_home(text: str | None) -> tuple[float, float, float] | None:
-    if text is None:
-        return None
-    parts = text.split(",")
-    try:
-        lat_deg, lon_deg, alt_m = (float(p) for p in parts)
-    except ValueError as exc:
-        raise BadInputError(f"--home: expected LAT,LON,ALT numbers, got {text!r}") from exc
-    if not (-90 <= lat_deg <= 90 and -180 <= lon_deg <= 180):
-        raise BadInputError(f"--home: latitude/longitude out of range in {text!r}")
-    return lat_deg, lon_deg, alt_m
-
-
-def _mock_from_args(args: argparse.Namespace) -> MockAutopilot:
-    from mission.mock import DEFAULT_HOME, MockAutopilot, parse_reject  # imports pymavlink
-
-    try:
-        parse_url(args.listen)
-    except ValueError as exc:
-        raise BadInputError(f"--listen: {exc}") from exc
-    home = _parse_home(args.home)
-    if args.state is not None:
-        try:
-            mission_format(args.state)
-        except MissionFormatError as exc:
-            raise BadInputError(f"--state: {exc}") from exc
-    try:
-        reject = parse_reject(args.reject) if args.reject is not None else None
-    except ValueError as exc:
-        raise BadInputError(f"--reject: {exc}") from exc
-    try:
-        return MockAutopilot(
-            args.listen,
-            profile=args.profile,
-            system_id=args.system_id,
-            capacity=args.capacity,
-            state_path=args.state,
-            loss=args.loss,
-            duplicate=args.duplicate,
-            reorder=args.reorder,
-            latency_ms=args.latency_ms,
-            reject=reject,
-            seed=args.seed,
-            home=home if home is not None else DEFAULT_HOME,
-        )
-    except (ValueError, MissionFormatError) as exc:
-        raise BadInputError(f"mock-autopilot: {exc}") from exc
-
-
-def run_mock(args: argparse.Namespace) -> int:
-    if args.verbose:
-        logging.basicConfig(level=logging.DEBUG, format="%(asctime)s %(message)s")
-    autopilot = _mock_from_args(args)
-    stop = threading.Event()
-
-    def on_signal(signum: int, frame: FrameType | None) -> None:
-        stop.set()
-
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        try:
-            autopilot.start()
-        except (MissionLinkError, OSError) as exc:
-            return _fail("mock-autopilot", exc)
-        try:
-            host, port = autopilot.address
-            where = (
-                f"{args.listen.split(':')[0]}:{host}:{port} (connect with {autopilot.connect_url})"
-            )
-        except RuntimeError:
-            where = args.listen
-        name = f"mock autopilot ({autopilot.profile.name}, system {args.system_id})"
-        print(f"{name} listening on {where}", flush=True)
-        while not stop.wait(0.5):
-            pass
-    finally:
-        autopilot.stop()
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
-    print("mock autopilot stopped", flush=True)
     return EXIT_OK

@@ -14,6 +14,8 @@ from typing import Literal
 from pydantic import BaseModel, Field, SecretStr, ValidationError, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from gcs_planner.planning.defaults import MAX_GRID_CELLS
+
 DEFAULT_DATA_DIR = Path("data")
 DB_FILE_NAME = "gcs-planner.sqlite"  # *.sqlite is git-ignored
 
@@ -43,7 +45,7 @@ class Settings(BaseSettings):
     worker_niceness: int = Field(
         default=10, ge=0, le=19, description="nice value of the workers: the API stays responsive"
     )
-    max_grid_cells: int = Field(default=4_000_000, ge=1)
+    max_grid_cells: int = Field(default=MAX_GRID_CELLS, ge=1)
     max_particles: int = Field(default=2000, ge=1)
     max_iterations: int = Field(default=2000, ge=1)
     max_nodes: int = Field(default=100, ge=2)
@@ -55,6 +57,16 @@ class Settings(BaseSettings):
     vehicles_file: Path | None = None
     upload_timeout_s: float = Field(default=10.0, gt=0)
     upload_threads: int = Field(default=2, ge=1, le=16)
+    command_timeout_s: float = Field(
+        default=1.5, gt=0, le=60, description="a command is re-sent after this without an ACK"
+    )
+    command_retries: int = Field(default=3, ge=0, le=10, description="re-sends of a command")
+    track_points: int = Field(
+        default=6000, ge=1, le=1_000_000, description="positions kept per vehicle (10 Hz: 10 min)"
+    )
+    link_retry_max_s: float = Field(
+        default=5.0, gt=0, le=300, description="longest back-off between vehicle link attempts"
+    )
 
     @field_validator("api_token")
     @classmethod

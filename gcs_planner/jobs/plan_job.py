@@ -13,7 +13,8 @@ from typing import Any
 import matplotlib
 
 from gcs_planner.exports import ExportError, render_exports
-from gcs_planner.jobs.worker import JobOutcome, ProgressFn
+from gcs_planner.jobs.status import JobStatus
+from gcs_planner.jobs.worker import JobOutcome, PathProgress, ProgressFn
 from gcs_planner.planning.errors import ScenarioError
 from gcs_planner.planning.planner import PlanOptions, PlanResult, plan
 from gcs_planner.planning.problem import PlanningProblem, ScenarioLimits
@@ -28,9 +29,6 @@ from mission.options import MissionOptions, MissionOptionsError
 
 matplotlib.use("Agg")  # workers draw to PNG bytes, never to a screen
 
-FEASIBLE = "feasible"
-INFEASIBLE = "infeasible"
-FAILED = "failed"
 PLOT_NAME = "plot.png"
 
 
@@ -49,7 +47,7 @@ def run_plan_job(payload: dict[str, Any], progress: ProgressFn) -> JobOutcome:
     try:
         return _run(payload, progress)
     except (ScenarioError, MissionOptionsError) as exc:
-        return JobOutcome(status=FAILED, error=str(exc))
+        return JobOutcome(status=JobStatus.FAILED, error=str(exc))
 
 
 def _run(payload: dict[str, Any], progress: ProgressFn) -> JobOutcome:
@@ -72,8 +70,9 @@ def _run(payload: dict[str, Any], progress: ProgressFn) -> JobOutcome:
         seed=request["seed"],
     )
     mission = MissionOptions(**request["mission"])
-    result = plan(problem, options, progress)
-    report = build_report(result, scenario)
+    best_path = progress.best_path if isinstance(progress, PathProgress) else None
+    result = plan(problem, options, progress, best_path)
+    report = build_report(result, scenario, terrain)
     artifacts = {PLOT_NAME: _plot(problem, result)}
     if result.feasible:
         try:
@@ -82,7 +81,7 @@ def _run(payload: dict[str, Any], progress: ProgressFn) -> JobOutcome:
             report["export_error"] = str(exc)
         else:
             artifacts.update({name: text.encode("utf-8") for name, text in texts.items()})
-    status = FEASIBLE if result.feasible else INFEASIBLE
+    status = JobStatus.FEASIBLE if result.feasible else JobStatus.INFEASIBLE
     return JobOutcome(status=status, report=report, artifacts=artifacts)
 
 

@@ -1,51 +1,49 @@
-"""The plan worker pool: a spawn-context ProcessPoolExecutor, a progress pump thread, cancellation.
+"""The plan worker pool: spawned worker processes, one job each at a time, and a supervisor thread.
 
-Plans never run in the event loop or a request thread. Workers report through a manager queue;
-the pump thread writes progress to SQLite and publishes it to SSE subscribers. Cancelling a queued
-plan drops its future; cancelling a running one sets its manager event, which the worker's progress
-callback turns into `PlanCancelled`.
+Plans never run in the event loop or a request thread. Each worker has its own pipe and nothing
+else is shared, so a worker's death affects only the plan it was running: that plan runs once
+more (MAX_ATTEMPTS), then fails. The supervisor thread waits on every pipe and process sentinel,
+writes progress to SQLite, publishes it to SSE subscribers, hands queued plans to idle workers
+and starts a replacement for each worker that died (with a growing delay if they die starting).
+Cancelling a queued plan drops it; cancelling a running one sends `CancelJob` down its pipe.
 """
 
 from __future__ import annotations
 
 import logging
-import math
 import multiprocessing
-import queue
+import os
 import threading
-from concurrent.futures import Future, ProcessPoolExecutor
-from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass
-from functools import partial
-from multiprocessing.managers import SyncManager
+import time
+from collections import deque
+from dataclasses import replace
+from multiprocessing.connection import wait
 from typing import Any
 
-from gcs_planner.jobs.events import EventHub
-from gcs_planner.jobs.worker import (
-    JobFn,
-    JobOutcome,
-    PlanCancelled,
-    lower_priority,
-    run_job,
-    warm_up,
+from gcs_planner.jobs.events import EventHub, plan_event, record_event
+from gcs_planner.jobs.messages import (
+    CancelJob,
+    FromWorker,
+    JobCancelled,
+    JobDone,
+    JobFailed,
+    JobProgress,
+    JobStarted,
+    RunJob,
+    WorkerReady,
+    WorkerStartFailed,
 )
-from gcs_planner.storage.plans import CANCELLED, FAILED, FINAL_STATUSES, QUEUED, PlanRepository
+from gcs_planner.jobs.slots import QueuedJob, WorkerSlot, WorkerState
+from gcs_planner.jobs.status import FINAL_STATUSES, JobStatus
+from gcs_planner.jobs.worker import JobFn, JobOutcome, WorkerConfig
+from gcs_planner.storage.plans import PlanRepository
 
 LOG = logging.getLogger(__name__)
-PUMP_POLL_S = 0.2
-WARM_UP_TIMEOUT_S = 120.0
+SUPERVISOR_POLL_S = 0.2
+STOP_TIMEOUT_S = 15.0
 CANCELLED_REASON = "cancelled by request"
 WORKER_DIED_REASON = "the worker process running this plan died"
-MAX_ATTEMPTS = 2  # a plan whose pool broke before it started runs once more
-
-
-@dataclass
-class _Job:
-    future: Future[JobOutcome]
-    cancel: Any  # a manager Event proxy
-    payload: dict[str, Any]
-    job: JobFn
-    attempt: int
+MAX_ATTEMPTS = 2  # a plan whose worker died runs once more
 
 
 class PlanPool:
@@ -61,208 +59,240 @@ class PlanPool:
         self.niceness = niceness
         self._context = multiprocessing.get_context("spawn")
         self._lock = threading.Lock()
-        self._jobs: dict[str, _Job] = {}
+        self._queue: deque[QueuedJob] = deque()
+        self._slots = [WorkerSlot(index) for index in range(workers)]
         self._stopping = threading.Event()
-        self._ready = threading.Event()
-        self._manager: SyncManager | None = None
-        self._executor: ProcessPoolExecutor | None = None
-        self._events: Any = None
-        self._pump: threading.Thread | None = None
+        self._all_up = threading.Event()
+        self._supervisor: threading.Thread | None = None
 
     # lifecycle -----------------------------------------------------------------------------
 
     def start(self) -> None:
-        self._manager = self._context.Manager()
-        self._events = self._manager.Queue()
-        self._executor = self._new_executor()
-        self._pump = threading.Thread(target=self._pump_events, name="plan-progress", daemon=True)
-        self._pump.start()
-        threading.Thread(target=self._warm_up, name="plan-warm-up", daemon=True).start()
+        # The supervisor starts the workers: their parent-death signal follows the thread that
+        # started them, and this one lives exactly as long as the pool.
+        self._supervisor = threading.Thread(target=self._supervise, name="plan-pool", daemon=True)
+        self._supervisor.start()
 
     def stop(self) -> None:
-        """Cancel what is queued, stop the workers (running plans are abandoned) and the pump."""
+        """Stop the workers (running plans are abandoned) and the supervisor. Plans stay queued or
+        running in the database: the next start re-queues or fails them."""
         self._stopping.set()
-        self._ready.clear()
+        self._all_up.clear()
+        if self._supervisor is not None:
+            self._supervisor.join(STOP_TIMEOUT_S)
         with self._lock:
-            jobs = list(self._jobs.values())
-            executor, self._executor = self._executor, None
-        for job in jobs:
-            job.future.cancel()
-        if executor is not None:
-            for process in list(getattr(executor, "_processes", {}).values()):
-                process.terminate()
-            executor.shutdown(wait=True, cancel_futures=True)
-        if self._pump is not None:
-            self._pump.join(timeout=5.0)
-        if self._manager is not None:
-            self._manager.shutdown()
-            self._manager = None
+            self._queue.clear()
 
     @property
     def ready(self) -> bool:
-        return self._ready.is_set() and not self._stopping.is_set()
+        """Every worker is up and the supervisor runs (False while a dead worker is replaced)."""
+        supervising = self._supervisor is not None and self._supervisor.is_alive()
+        return supervising and self._all_up.is_set() and not self._stopping.is_set()
 
     def wait_ready(self, timeout_s: float) -> bool:
-        return self._ready.wait(timeout_s)
+        return self._all_up.wait(timeout_s)
 
     def active_count(self) -> int:
         with self._lock:
-            return len(self._jobs)
+            return len(self._queue) + sum(slot.job is not None for slot in self._slots)
+
+    def worker_states(self) -> list[WorkerState]:
+        with self._lock:
+            return [slot.state() for slot in self._slots]
 
     # jobs ------------------------------------------------------------------------------------
 
     def submit(self, plan_id: str, payload: dict[str, Any]) -> None:
-        self._submit(plan_id, payload, self.job, attempt=1)
-
-    def _submit(self, plan_id: str, payload: dict[str, Any], job: JobFn, attempt: int) -> None:
+        if self._supervisor is None or self._stopping.is_set():
+            raise RuntimeError("the plan pool is not running")
         with self._lock:
-            if self._executor is None or self._manager is None:
-                raise RuntimeError("the plan pool is not running")
-            cancel = self._manager.Event()
-            task = partial(run_job, job, plan_id, payload, self._events, cancel)
-            try:
-                future = self._executor.submit(task)
-            except BrokenProcessPool:  # a worker died and the pool was not replaced yet
-                self._executor = self._new_executor()
-                future = self._executor.submit(task)
-            self._jobs[plan_id] = _Job(future, cancel, payload, job, attempt)
-        future.add_done_callback(partial(self._finished, plan_id))
+            self._queue.append(QueuedJob(plan_id, payload, self.job))
+            self._dispatch_locked()
 
     def cancel(self, plan_id: str) -> bool:
         """Ask a queued or running plan to stop; False when this pool does not hold it."""
         with self._lock:
-            job = self._jobs.get(plan_id)
-        if job is None:
+            queued = next((job for job in self._queue if job.plan_id == plan_id), None)
+            if queued is not None:
+                self._queue.remove(queued)
+            running = next((s for s in self._slots if s.job and s.job.plan_id == plan_id), None)
+            if running is not None and running.job is not None:
+                running.job.cancel_requested = True
+                running.send(CancelJob(plan_id))
+        if queued is None and running is None:
             return False
         self.plans.request_cancel(plan_id)
-        job.cancel.set()
-        job.future.cancel()  # succeeds only while it waits in the executor's own queue
         record = self.plans.get(plan_id)
-        if record is not None and record.status == QUEUED:
-            # Not started: final now. The worker that reaches it sees the flag and skips it.
-            self._final(plan_id, CANCELLED, error=CANCELLED_REASON)
+        if record is not None and record.status == JobStatus.QUEUED:
+            self._final(plan_id, JobStatus.CANCELLED, error=CANCELLED_REASON)  # not started
         return True
 
-    def _finished(self, plan_id: str, future: Future[JobOutcome]) -> None:
-        with self._lock:
-            job = self._jobs.get(plan_id)
-            if job is not None and job.future is future:
-                del self._jobs[plan_id]
-        if self._stopping.is_set():
-            return  # the plan stays `running` in the DB; the next start marks it interrupted
-        if future.cancelled():
-            self._final(plan_id, CANCELLED, error=CANCELLED_REASON)
-            return
-        error = future.exception()
-        if isinstance(error, PlanCancelled):
-            self._final(plan_id, CANCELLED, error=CANCELLED_REASON)
-        elif isinstance(error, BrokenProcessPool):
-            self._replace_broken_executor()
-            self._after_broken_pool(plan_id, job)
-        elif error is not None:
-            LOG.warning("plan %s failed in the worker: %r", plan_id, error)
-            self._final(plan_id, FAILED, error=f"{type(error).__name__}: {error}")
-        else:
-            outcome = future.result()
-            status = outcome.status if outcome.status in FINAL_STATUSES else FAILED
-            if outcome.progress is not None:
-                self.plans.update_progress(plan_id, *outcome.progress)
-            self._final(plan_id, status, outcome.report, outcome.error, outcome.artifacts)
-
-    def _after_broken_pool(self, plan_id: str, job: _Job | None) -> None:
-        """A dead worker breaks the whole executor: plans that had not started run again (once);
-        the plan that was running when the worker died fails."""
-        record = self.plans.get(plan_id)
-        retry = (
-            job is not None
-            and job.attempt < MAX_ATTEMPTS
-            and not job.cancel.is_set()
-            and record is not None
-            and record.status == QUEUED
-        )
-        if retry and job is not None:
-            self._submit(plan_id, job.payload, job.job, attempt=job.attempt + 1)
-        else:
-            self._final(plan_id, FAILED, error=WORKER_DIED_REASON)
+    def _dispatch_locked(self) -> None:
+        for slot in self._slots:
+            if not self._queue:
+                return
+            if not slot.idle:
+                continue
+            job = self._queue.popleft()
+            slot.job = job
+            if not slot.send(RunJob(job.plan_id, job.payload, job.job)):
+                slot.job = None
+                self._queue.appendleft(job)
 
     def _final(
         self,
         plan_id: str,
-        status: str,
+        status: JobStatus,
         report: dict[str, Any] | None = None,
         error: str | None = None,
         artifacts: dict[str, bytes] | None = None,
     ) -> None:
         self.plans.finish(plan_id, status, report, error, artifacts)
+        self._publish_record(plan_id)
+
+    def _publish_record(self, plan_id: str) -> None:
         record = self.plans.get(plan_id)
         if record is not None:
-            event = {
-                "status": record.status,
-                "iteration": record.progress_iteration,
-                "of": record.progress_of,
-                "best_cost": record.progress_best_cost,
-                "error": record.error,
-            }
-            self.hub.publish(plan_id, event)
+            self.hub.publish(plan_id, record_event(record))
 
-    # worker processes ------------------------------------------------------------------------
+    # the supervisor thread -------------------------------------------------------------------
 
-    def _new_executor(self) -> ProcessPoolExecutor:
-        return ProcessPoolExecutor(
-            max_workers=self.workers,
-            mp_context=self._context,
-            initializer=lower_priority,
-            initargs=(self.niceness,),
+    def _supervise(self) -> None:
+        config = WorkerConfig(
+            parent_pid=os.getpid(),
+            niceness=self.niceness,
+            job_module=getattr(self.job, "__module__", __name__),
         )
-
-    def _replace_broken_executor(self) -> None:
-        with self._lock:
-            if self._stopping.is_set() or self._executor is None:
-                return
-            broken = self._executor
-            if not getattr(broken, "_broken", False):
-                return
-            self._executor = self._new_executor()
-        broken.shutdown(wait=False, cancel_futures=True)
-        LOG.warning("a plan worker died; the pool was restarted")
-
-    def _warm_up(self) -> None:
-        with self._lock:
-            executor = self._executor
-        if executor is None:
-            return
-        module = getattr(self.job, "__module__", __name__)
-        futures = [executor.submit(warm_up, module) for _ in range(self.workers)]
         try:
-            for future in futures:
-                future.result(timeout=WARM_UP_TIMEOUT_S)
-        except Exception as exc:  # noqa: BLE001 - readiness reports it; the pool stays not ready
-            if not self._stopping.is_set():
-                LOG.error("plan workers did not start: %r", exc)
+            while not self._stopping.is_set():
+                try:
+                    self._supervise_once(config)
+                except Exception:  # a bug here must not leave the pool without a supervisor
+                    LOG.exception("the plan pool supervisor hit an error; it carries on")
+                    time.sleep(SUPERVISOR_POLL_S)
+        finally:
+            with self._lock:
+                for slot in self._slots:
+                    slot.stop()
+
+    def _supervise_once(self, config: WorkerConfig) -> None:
+        self._start_due_workers(config)
+        with self._lock:
+            conns = {slot.conn: slot for slot in self._slots if slot.conn is not None}
+            sentinels = {slot.sentinel: slot for slot in self._slots if slot.sentinel is not None}
+        if not conns and not sentinels:
+            time.sleep(SUPERVISOR_POLL_S)
             return
-        self._ready.set()
+        ready = wait([*conns, *sentinels], timeout=SUPERVISOR_POLL_S)
+        readable = {conns[item] for item in ready if item in conns}
+        ended = {sentinels[item] for item in ready if item in sentinels}
+        for slot in self._slots:
+            if slot in readable or slot in ended:  # read what a dead worker sent before it died
+                for message in slot.receive():
+                    self._handle_logged(slot, message)
+            if slot in ended:
+                self._on_worker_death(slot)
 
-    def _pump_events(self) -> None:
-        while not self._stopping.is_set():
-            try:
-                message = self._events.get(timeout=PUMP_POLL_S)
-            except queue.Empty:
+    def _start_due_workers(self, config: WorkerConfig) -> None:
+        now_s = time.monotonic()
+        for slot in self._slots:
+            if slot.running or now_s < slot.start_after_s or self._stopping.is_set():
                 continue
-            except (EOFError, OSError, BrokenPipeError):
-                return  # the manager has gone: stopping
-            self._handle(message)
+            try:
+                with self._lock:
+                    slot.start(self._context, config)
+            except OSError:
+                LOG.exception("could not start plan worker %d", slot.index)
+                slot.failed_starts += 1
+                slot.start_after_s = now_s + slot.next_start_delay_s()
 
-    def _handle(self, message: tuple[Any, ...]) -> None:
-        kind, plan_id = message[0], message[1]
-        if kind == "running":
-            if self.plans.mark_running(plan_id):
-                start = {"status": "running", "iteration": 0, "of": 0, "best_cost": None}
-                self.hub.publish(plan_id, start)
-        elif kind == "progress":
-            iteration, of, best_cost = message[2], message[3], message[4]
-            if self.plans.update_progress(plan_id, iteration, of, best_cost):
-                best = best_cost if math.isfinite(best_cost) else None
-                self.hub.publish(
-                    plan_id,
-                    {"status": "running", "iteration": iteration, "of": of, "best_cost": best},
-                )
+    def _handle_logged(self, slot: WorkerSlot, message: FromWorker) -> None:
+        """Handle one message; an error (e.g. a database locked for too long) costs only it."""
+        try:
+            self._handle(slot, message)
+        except Exception:
+            LOG.exception("plan worker %d: could not handle %r", slot.index, type(message).__name__)
+
+    def _handle(self, slot: WorkerSlot, message: FromWorker) -> None:
+        if isinstance(message, WorkerReady):
+            with self._lock:
+                slot.ready = True
+                self._refresh_all_up_locked()
+                self._dispatch_locked()
+        elif isinstance(message, WorkerStartFailed):
+            LOG.error("plan worker %d could not start: %s", slot.index, message.error)
+        elif isinstance(message, JobStarted):
+            self._on_started(slot, message.plan_id)
+        elif isinstance(message, JobProgress):
+            self._on_progress(message)
+        else:
+            self._on_end(slot, message)
+
+    def _on_started(self, slot: WorkerSlot, plan_id: str) -> None:
+        if self.plans.mark_running(plan_id):
+            self.hub.publish(plan_id, plan_event(JobStatus.RUNNING))
+            return
+        with self._lock:  # it was cancelled (or finished) while the job was on its way
+            if slot.job is not None and slot.job.plan_id == plan_id:
+                slot.send(CancelJob(plan_id))
+
+    def _on_progress(self, message: JobProgress) -> None:
+        iteration, of, best_cost = message.iteration, message.of, message.best_cost
+        if self.plans.update_progress(message.plan_id, iteration, of, best_cost):
+            event = plan_event(
+                JobStatus.RUNNING, iteration, of, best_cost, best_path=message.best_path
+            )
+            self.hub.publish(message.plan_id, event)
+
+    def _on_end(self, slot: WorkerSlot, message: JobDone | JobCancelled | JobFailed) -> None:
+        with self._lock:
+            job = slot.job
+            if job is None or job.plan_id != message.plan_id:
+                return
+            slot.job = None
+            self._dispatch_locked()
+        if isinstance(message, JobCancelled) or job.cancel_requested:
+            self._final(message.plan_id, JobStatus.CANCELLED, error=CANCELLED_REASON)
+        elif isinstance(message, JobFailed):
+            LOG.warning("plan %s failed in the worker: %s", message.plan_id, message.error)
+            self._final(message.plan_id, JobStatus.FAILED, error=message.error)
+        else:
+            self._store_outcome(message.plan_id, message.outcome)
+
+    def _store_outcome(self, plan_id: str, outcome: JobOutcome) -> None:
+        status = outcome.status if outcome.status in FINAL_STATUSES else JobStatus.FAILED
+        if outcome.progress is not None:
+            self.plans.update_progress(plan_id, *outcome.progress)
+        self._final(plan_id, status, outcome.report, outcome.error, outcome.artifacts)
+
+    def _on_worker_death(self, slot: WorkerSlot) -> None:
+        with self._lock:
+            job = slot.job
+            pid = slot.process.pid if slot.process is not None else None
+            exit_code = slot.reap()
+            slot.start_after_s = time.monotonic() + slot.next_start_delay_s()
+            self._refresh_all_up_locked()
+        if self._stopping.is_set():
+            return
+        LOG.warning("plan worker %d (pid %s) died with exit code %s", slot.index, pid, exit_code)
+        if job is not None:
+            self._after_worker_death(job)
+
+    def _after_worker_death(self, job: QueuedJob) -> None:
+        """The plan of a dead worker runs once more, unless it was cancelled meanwhile."""
+        if job.cancel_requested:
+            self._final(job.plan_id, JobStatus.CANCELLED, error=CANCELLED_REASON)
+        elif job.attempt < MAX_ATTEMPTS and self.plans.requeue(job.plan_id):
+            LOG.warning("plan %s runs again after its worker died", job.plan_id)
+            self._publish_record(job.plan_id)
+            with self._lock:
+                self._queue.appendleft(replace(job, attempt=job.attempt + 1))
+                self._dispatch_locked()
+        else:
+            self._final(job.plan_id, JobStatus.FAILED, error=WORKER_DIED_REASON)
+
+    def _refresh_all_up_locked(self) -> None:
+        if all(slot.ready for slot in self._slots):
+            self._all_up.set()
+        else:
+            self._all_up.clear()

@@ -4,8 +4,9 @@ Modules: `scenario` (pydantic models, JSON Schema), `errors` (ScenarioError), `t
 bilinear heights), `problem` (validated arrays, limits), `cost` (the swarm-vectorised cost and
 the particle layout), `envelope` (conservative terrain blocks for sparse samples), `strategies`
 and `swarm` (one PSO engine, four variants), `threat_cost` (F2 and collision depth), `seeds` (seed
-sources), `smoothing`, `feasibility` (dense verification), `repair` (small AGL misses), `result`
-and `planner` (plan()), `defaults` (the demo scenario).
+sources), `smoothing`, `exact` (closed-form extremes along segments), `feasibility` (exact
+verification), `repair` (small AGL misses), `result` and `planner` (plan()), `defaults` (the
+defaults and limits, the demo scenario).
 
 Readings of the paper (with ../shared/docs/ipso-notes.md), all defaults, the paper-literal forms
 selectable where the notes say:
@@ -22,5 +23,5 @@ selectable where the notes say:
   from a coarse search (`seeding`) and moves a dense path that misses the AGL band by at most
   10 % of the band back inside it (`altitude_repair`), both off with `paper_faithful=True`; a
   spline that fails verification falls back to a shape-preserving spline, then to the
-  optimised polyline. Nothing is reported feasible without passing the dense check.
+  optimised polyline. Nothing is reported feasible without passing the exact check.
 """

@@ -15,7 +15,9 @@ Terms, per path (start, nodes, goal) with segments j and threats k:
 - F3: standard deviation of the free nodes' altitudes AMSL (m).
 - F4: `a1 * sum(turn) + a2 * sum(|climb_j - climb_{j-1}|)` (rad), turn = atan2(|a x b|, a . b)
   between consecutive horizontal projections, climb = atan2(dz, horizontal length).
-- violation (m): depth inside collision zones `max(R_k + D - d, 0)` plus AGL-band violation at
+- violation (m): depth inside collision zones `max(R_k + D - d, 0)`, the metres by which a
+  segment climbs (descends) beyond `tan(max_climb_deg)` (`max_descent_deg`) times its
+  horizontal length when the scenario sets those limits, plus AGL-band violation at
   the free ends and `samples_per_segment` interior samples of every segment, checked against
   a conservative multi-level block envelope of the terrain (`clearance="envelope"`, base
   blocks of `envelope_block` sample spacings) or bilinear heights (`clearance="exact"`).
@@ -163,6 +165,16 @@ class PathCost:
             ("envelope", block, dt), lambda: TerrainEnvelope.build(terrain, block, dt)
         )
         self._band = self.envelope.shifted(problem.min_agl_m, problem.max_agl_m)
+        self._slope_limits = _slope_limits(problem)
+
+    def _slope_violation(self, dz: WorkArray, horizontal: WorkArray) -> FloatArray:
+        """(P,) metres by which the segments climb or descend beyond the slope limits."""
+        assert self._slope_limits is not None
+        climb_tan, descent_tan = self._slope_limits
+        excess = np.maximum(dz - self.dtype(climb_tan) * horizontal, 0.0)
+        excess += np.maximum(-dz - self.dtype(descent_tan) * horizontal, 0.0)
+        result: FloatArray = excess.sum(axis=1).astype(np.float64)
+        return result
 
     def __call__(self, positions: FloatArray) -> FloatArray:
         return self.cost(positions)
@@ -228,6 +240,8 @@ class PathCost:
         segments = Segments.of(x, y, z, self._has_tops, (dx, dy, horizontal2))
         threat, collision = threat_terms(self._threats, segments)
         violation = collision + self._clearance_violation(x, y, z, dx, dy, dz)
+        if self._slope_limits is not None:
+            violation += self._slope_violation(dz, horizontal)
 
         w1, w2, w3, w4 = problem.weights
         total = w1 * length + w2 * threat + w3 * altitude + w4 * smoothness
@@ -275,6 +289,18 @@ class PathCost:
         below[0, ::segments] = 0.0  # the start
         below[-1, segments - 1 :: segments] = 0.0  # the goal
         return _per_path_sum(below.reshape(-1, count, segments))
+
+
+def _slope_limits(problem: PlanningProblem) -> tuple[float, float] | None:
+    """tan of the steepest climb and descent, None with no limit (an unlimited direction gets
+    a huge finite slope: inf times a zero horizontal length would be NaN)."""
+    if problem.max_climb_deg is None and problem.max_descent_deg is None:
+        return None
+
+    def tan_of(limit_deg: float | None) -> float:
+        return 1e30 if limit_deg is None else math.tan(math.radians(limit_deg))
+
+    return tan_of(problem.max_climb_deg), tan_of(problem.max_descent_deg)
 
 
 def _population_std(values: WorkArray) -> FloatArray:

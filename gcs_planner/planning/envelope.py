@@ -105,7 +105,9 @@ class TerrainEnvelope:
     def build(
         cls, terrain: Terrain, block: int, dtype: type[np.floating] = np.float32
     ) -> TerrainEnvelope:
-        block = max(int(block), 1)
+        # Blocks wider than the grid's short side would only pad it (to block x block cells);
+        # a segment that needs longer blocks is looked up at a coarser level anyway.
+        block = max(min(int(block), terrain.rows, terrain.cols), 1)
         grid = terrain.elevation_m[::-1]  # block row 0 is the southern edge (y = 0)
         highs, lows = _levels(grid, block, "max"), _levels(grid, block, "min")
         sizes = [level.size for level in highs]

@@ -1,4 +1,5 @@
-"""Vectorised geometry: horizontal point-to-segment distance and segment sampling."""
+"""Vectorised geometry: horizontal point-to-segment distance, segment sampling and points
+at fractions of a polyline's arc length (the one resampling the seeding and the search use)."""
 
 from __future__ import annotations
 
@@ -46,4 +47,20 @@ def densify(points: FloatArray, max_step_m: float) -> FloatArray:
     frac = (np.arange(seg.size) - first[seg]) / counts[seg]
     dense = points[seg] + steps[seg] * frac[:, None]
     result: FloatArray = np.vstack([dense, points[-1:]])
+    return result
+
+
+def cumulative_arc_length(polyline: FloatArray) -> FloatArray:
+    """(M,) length of the (M, k) polyline from its first point to each of its points."""
+    steps = np.linalg.norm(np.diff(polyline, axis=0), axis=1)
+    result: FloatArray = np.concatenate([[0.0], np.cumsum(steps)])
+    return result
+
+
+def points_at_arc_length(polyline: FloatArray, arc_m: FloatArray, at_m: FloatArray) -> FloatArray:
+    """(n, k) points of the (M, k) polyline at the (n,) distances `at_m` along it, given its
+    `cumulative_arc_length` `arc_m` (distances beyond the ends clamp to the end points)."""
+    result: FloatArray = np.column_stack(
+        [np.interp(at_m, arc_m, polyline[:, axis]) for axis in range(polyline.shape[1])]
+    )
     return result

@@ -1,17 +1,18 @@
 """`plan(problem, options)`: optimise, smooth and verify one path; the result has a status.
 
 The product's `ipso` seeds a share of its initial swarm from a coarse search of the free space
-(`gcs_planner.planning.seeding.coarse_seed_positions` when present, else a straight-line seed
-source); `PlanOptions(paper_faithful=True)` or `seeding=False` turns that off. When the verified
-path of the product's planner fails, it plans once more with twice the nodes (`refine_nodes`):
-segments too long for straight lines to follow the terrain within the AGL band are the usual
-cause, and shorter segments are the remedy; the result reports the nodes it used.
+(`gcs_planner.planning.seeding.coarse_seed_positions`); `PlanOptions(paper_faithful=True)` or
+`seeding=False` turns that off. When the verified path of the product's planner fails, or its
+best particle still carries a violation, it plans once more with twice the nodes
+(`refine_nodes`): segments too long for straight lines to follow the terrain within the AGL band
+are the usual cause, and shorter segments are the remedy. The better run is kept, and
+`PlanResult.attempts` says that a retry happened, why, and what each run cost.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import importlib
+import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -19,13 +20,19 @@ from typing import Any, Literal
 
 import numpy as np
 
+from gcs_planner.planning import defaults
 from gcs_planner.planning.cost import FloatArray, NodeOrder, PathCost
 from gcs_planner.planning.errors import ScenarioError
 from gcs_planner.planning.feasibility import PathCheck, PathChecker
 from gcs_planner.planning.problem import PlanningProblem
 from gcs_planner.planning.repair import repair_altitude
-from gcs_planner.planning.result import CostTerms, PlanResult, PlanStatus
-from gcs_planner.planning.seeds import SeedSource, straight_line_seeds
+from gcs_planner.planning.result import CostTerms, PlanAttempt, PlannerStatus, PlanResult
+from gcs_planner.planning.seeding import (
+    better_flying_seed,
+    coarse_seed_positions,
+    envelope_rejects_flying_seeds,
+)
+from gcs_planner.planning.seeds import SeedSource
 from gcs_planner.planning.smoothing import SmoothingKind, smooth_path
 from gcs_planner.planning.swarm import ALGORITHMS, Progress, SwarmSettings, run_swarm
 
@@ -35,7 +42,7 @@ FALLBACKS: dict[str, tuple[SmoothingKind, ...]] = {
     "none": (),
 }
 
-__all__ = ["CostTerms", "PlanOptions", "PlanResult", "PlanStatus", "plan"]
+__all__ = ["CostTerms", "PlanAttempt", "PlanOptions", "PlanResult", "PlannerStatus", "plan"]
 
 
 @dataclass(frozen=True)
@@ -50,10 +57,10 @@ class PlanOptions:
     search (tests, benchmarks)."""
 
     algorithm: str = "ipso"
-    particles: int = 500
-    iterations: int = 200
-    nodes: int = 20
-    seed: int = 1
+    particles: int = defaults.PARTICLES
+    iterations: int = defaults.ITERATIONS
+    nodes: int = defaults.NODES
+    seed: int = defaults.SEED
     paper_faithful: bool = False
     seeding: bool | None = None  # None: on for ipso unless paper_faithful
     seed_fraction: float = 0.1
@@ -65,6 +72,9 @@ class PlanOptions:
     climb_coefficient: float = 1.0
     node_order: NodeOrder | Literal["auto"] = "auto"
     envelope_block: float = 0.5  # envelope base block, as a share of the sample spacing
+    # the optimiser's terrain check; "auto": the envelope, unless it rejects every seed while
+    # some seed flies as seeded (seeding.envelope_rejects_flying_seeds), then exact
+    clearance: Literal["envelope", "exact", "auto"] = "auto"
     altitude_repair: bool | None = None  # None: on unless paper_faithful
     repair_fraction: float = 0.1  # largest repair, as a share of the AGL band
     refine_nodes: bool | None = None  # None: on unless paper_faithful
@@ -97,26 +107,29 @@ class PlanOptions:
         if self.algorithm not in ALGORITHMS:
             names = ", ".join(sorted(ALGORITHMS))
             raise ScenarioError("options.algorithm", f"unknown {self.algorithm!r}; use {names}")
-        for name in ("particles", "iterations", "nodes"):
-            if getattr(self, name) < 1:
-                raise ScenarioError(f"options.{name}", "must be at least 1")
-        if self.seed < 0:
-            raise ScenarioError("options.seed", "must be >= 0")
+        for name, least in (
+            ("particles", defaults.MIN_PARTICLES),
+            ("iterations", defaults.MIN_ITERATIONS),
+            ("nodes", defaults.MIN_NODES),
+        ):
+            if getattr(self, name) < least:
+                raise ScenarioError(f"options.{name}", f"must be at least {least}")
+        if not defaults.MIN_SEED <= self.seed <= defaults.MAX_SEED:
+            raise ScenarioError(
+                "options.seed", f"must be in [{defaults.MIN_SEED}, {defaults.MAX_SEED}]"
+            )
         if not 0.0 <= self.seed_fraction <= 1.0:
             raise ScenarioError("options.seed_fraction", "must be in [0, 1]")
 
 
-def default_seed_source() -> SeedSource:
-    """The coarse-search seeding when its module exists, else straight-line seeds."""
-    try:
-        module = importlib.import_module("gcs_planner.planning.seeding")
-    except ImportError:
-        return straight_line_seeds
-    source: SeedSource = module.coarse_seed_positions
-    return source
-
-
-def _path_cost(problem: PlanningProblem, options: PlanOptions, order: NodeOrder) -> PathCost:
+def _path_cost(
+    problem: PlanningProblem,
+    options: PlanOptions,
+    order: NodeOrder,
+    clearance: Literal["envelope", "exact"] | None = None,
+) -> PathCost:
+    if clearance is None:
+        clearance = "exact" if options.clearance == "exact" else "envelope"
     return PathCost(
         problem,
         options.nodes,
@@ -126,6 +139,7 @@ def _path_cost(problem: PlanningProblem, options: PlanOptions, order: NodeOrder)
         penalty_per_m=options.penalty_per_m,
         node_order=order,
         envelope_block=options.envelope_block,
+        clearance=clearance,
     )
 
 
@@ -146,6 +160,17 @@ def _resolve_order(
     return "along_track" if monotone else "as_given"
 
 
+MAX_PATH_SAMPLES = 200_000
+
+
+def _sample_step_m(cell_step_m: float, polyline: FloatArray) -> float:
+    """Half a cell, unless that would sample the polyline more than `MAX_PATH_SAMPLES` times (tiny
+    cells under a long climb): the verdict is exact leg by leg whatever the spacing, so the
+    spacing only shapes the spline and the cost of checking it."""
+    length_m = float(np.linalg.norm(np.diff(polyline, axis=0), axis=1).sum())
+    return max(cell_step_m, length_m / MAX_PATH_SAMPLES)
+
+
 def _verified_path(
     problem: PlanningProblem, options: PlanOptions, polyline: FloatArray
 ) -> tuple[FloatArray, PathCheck, float]:
@@ -156,8 +181,9 @@ def _verified_path(
     band_m = problem.max_agl_m - problem.min_agl_m
     max_change_m = options.repair_fraction * band_m if options.uses_repair() else 0.0
     first: tuple[FloatArray, PathCheck] | None = None
+    step_m = _sample_step_m(checker.max_step_m, polyline)
     for kind in (options.smoothing, *FALLBACKS[options.smoothing]):
-        path = smooth_path(polyline, checker.max_step_m, kind)
+        path = smooth_path(polyline, step_m, kind)
         check = checker.check(path)
         if check.feasible:
             return path, check, 0.0
@@ -172,68 +198,131 @@ def _verified_path(
     return first[0], first[1], 0.0
 
 
+BestPath = Callable[[FloatArray], None]  # the current best (n, 3) nodes [x_m, y_m, alt_amsl_m]
+
+
 def plan(
-    problem: PlanningProblem, options: PlanOptions, progress: Progress | None = None
+    problem: PlanningProblem,
+    options: PlanOptions,
+    progress: Progress | None = None,
+    best_path: BestPath | None = None,
 ) -> PlanResult:
-    """Optimise `options.nodes` free nodes, smooth, verify densely; when that path fails and
-    `options.uses_refinement()`, plan again with twice the nodes (at most
-    `max_refined_nodes`) and return that result, with the wall time and evaluations of both
-    runs. Exceptions raised by `progress(iteration, iterations, best_cost)` propagate."""
+    """Optimise `options.nodes` free nodes, smooth, verify exactly. When the verified path
+    fails, or the optimiser's best particle still carries a violation, and
+    `options.uses_refinement()`, plan once more with twice the nodes (at most
+    `max_refined_nodes`) and keep the better of the two runs (feasible first, then the lower
+    optimiser cost); `attempts` lists both with why the retry happened, and the wall time and
+    evaluations are those of both runs. Exceptions raised by
+    `progress(iteration, iterations, best_cost)` propagate. `best_path(nodes)`, when given,
+    receives the swarm leader's decoded free nodes ((n, 3), in flight order) every iteration."""
     options.validate()
-    result = _plan_once(problem, options, progress)
-    refined_nodes = min(2 * options.nodes, options.max_refined_nodes)
-    if result.feasible or not options.uses_refinement() or refined_nodes <= options.nodes:
-        return result
-    refined = _plan_once(problem, dataclasses.replace(options, nodes=refined_nodes), progress)
+    first = _plan_once(problem, options, progress, best_path)
+    reason = _retry_reason(first, options)
+    if not reason:
+        return dataclasses.replace(first, attempts=[_attempt(first)])
+    refined_options = dataclasses.replace(options, nodes=_refined_nodes(options))
+    refined = _plan_once(problem, refined_options, progress, best_path)
+    kept = min((first, refined), key=_rank)
     return dataclasses.replace(
-        refined,
-        runtime_s=result.runtime_s + refined.runtime_s,
-        evaluations=result.evaluations + refined.evaluations,
-        parameters={**refined.parameters, "refined_from_nodes": options.nodes},
+        kept,
+        runtime_s=first.runtime_s + refined.runtime_s,
+        evaluations=first.evaluations + refined.evaluations,
+        attempts=[_attempt(first, reason), _attempt(refined)],
     )
 
 
+def _refined_nodes(options: PlanOptions) -> int:
+    return min(2 * options.nodes, options.max_refined_nodes)
+
+
+def _retry_reason(result: PlanResult, options: PlanOptions) -> str:
+    """Why a run with more nodes should follow this one ("" when none should)."""
+    if not options.uses_refinement() or _refined_nodes(options) <= options.nodes:
+        return ""
+    if not result.feasible:
+        first_reason = f" ({result.reasons[0]})" if result.reasons else ""
+        return f"the verified path with {result.nodes} nodes is infeasible{first_reason}"
+    if result.cost is not None and result.cost.optimiser_violation > 0.0:
+        return (
+            f"the best particle with {result.nodes} nodes still carries a "
+            f"{result.cost.optimiser_violation:.2f} m violation"
+        )
+    return ""
+
+
+def _rank(result: PlanResult) -> tuple[bool, float]:
+    """Feasible before infeasible, then the lower optimiser cost."""
+    return not result.feasible, result.cost.total if result.cost is not None else math.inf
+
+
+def _attempt(result: PlanResult, retry_reason: str = "") -> PlanAttempt:
+    cost = result.cost
+    return PlanAttempt(
+        nodes=result.nodes,
+        cost=cost.total if cost is not None else math.nan,
+        feasible=result.feasible,
+        violation_m=cost.violation if cost is not None else math.nan,
+        retry_reason=retry_reason,
+    )
+
+
+def _initial_seeds(
+    problem: PlanningProblem, options: PlanOptions, rng: np.random.Generator
+) -> FloatArray | None:
+    """(m, 3n) seed particles from the seed source, or None when seeding is off."""
+    if not options.uses_seeding():
+        return None
+    count = round(options.seed_fraction * options.particles)
+    if count <= 0:
+        return None
+    source = options.seed_source or coarse_seed_positions
+    seeds = np.asarray(source(problem, options.nodes, count, rng), dtype=np.float64)
+    if seeds.ndim != 2 or seeds.shape[1] != 3 * options.nodes:
+        raise ValueError(f"seed source returned shape {seeds.shape}, not (m, {3 * options.nodes})")
+    return seeds
+
+
 def _plan_once(
-    problem: PlanningProblem, options: PlanOptions, progress: Progress | None
+    problem: PlanningProblem,
+    options: PlanOptions,
+    progress: Progress | None,
+    best_path: BestPath | None = None,
 ) -> PlanResult:
     settings = options.swarm_settings()
     started = time.perf_counter()
     rng = np.random.default_rng(options.seed)
-    seeds: FloatArray | None = None
-    if options.uses_seeding():
-        count = round(options.seed_fraction * options.particles)
-        if count > 0:
-            source = options.seed_source or default_seed_source()
-            seeds = np.asarray(source(problem, options.nodes, count, rng), dtype=np.float64)
-            if seeds.ndim != 2 or seeds.shape[1] != 3 * options.nodes:
-                raise ValueError(
-                    f"seed source returned shape {seeds.shape}, not (m, {3 * options.nodes})"
-                )
-    cost = _path_cost(problem, options, _resolve_order(problem, options, seeds))
-    strategy = ALGORITHMS[options.algorithm](settings)
+    seeds = _initial_seeds(problem, options, rng)
+    order = _resolve_order(problem, options, seeds)
+    cost = _path_cost(problem, options, order)
+    if options.clearance == "auto" and envelope_rejects_flying_seeds(problem, cost, seeds):
+        cost = _path_cost(problem, options, order, "exact")
     outcome = run_swarm(
         cost,
         cost.lower,
         cost.upper,
-        strategy,
+        ALGORITHMS[options.algorithm](settings),
         settings,
         rng,
         seed_positions=seeds,
         progress=progress,
+        on_leader=_decoded(cost, best_path) if best_path is not None else None,
     )
     best = outcome.best_position[None, :]
-    terms = cost.breakdown(best)
     nodes = cost.decode(best)[0]
     polyline = np.vstack([problem.start_m, nodes, problem.goal_m])
     path, check, repaired_m = _verified_path(problem, options, polyline)
-    runtime_s = time.perf_counter() - started
+    terms = cost.breakdown(best)
+    flying = better_flying_seed(problem, cost, seeds, polyline, check.feasible)
+    if flying is not None:  # a seed that flies as it stands beats the optimised path
+        nodes, polyline = flying, np.vstack([problem.start_m, flying, problem.goal_m])
+        path, check, repaired_m = _verified_path(problem, options, polyline)
+        terms = cost.path_breakdown(polyline[None])
     return PlanResult(
-        status=PlanStatus.FEASIBLE if check.feasible else PlanStatus.INFEASIBLE,
-        feasible=check.feasible,
+        status=PlannerStatus.FEASIBLE if check.feasible else PlannerStatus.INFEASIBLE,
         algorithm=options.algorithm,
         seed=options.seed,
-        runtime_s=runtime_s,
-        cost=CostTerms.from_breakdown(terms),
+        runtime_s=time.perf_counter() - started,
+        cost=CostTerms.from_breakdown(terms, check.violation_m),
         nodes_local=nodes,
         path_local=path,
         min_agl_m=check.min_agl_m,
@@ -247,19 +336,33 @@ def _plan_once(
         nodes=options.nodes,
         seeded=seeds is not None,
         evaluations=outcome.evaluations,
-        parameters={
-            **dataclasses.asdict(settings),
-            "paper_faithful": options.paper_faithful,
-            "seed_fraction": options.seed_fraction if seeds is not None else 0.0,
-            "node_order": cost.node_order,
-            "smoothing": options.smoothing,
-            "samples_per_segment": cost.samples_per_segment,
-            "penalty_per_m": cost.penalty_per_m,
-            "penalty_offset": cost.penalty_offset,
-            "turn_coefficient": options.turn_coefficient,
-            "climb_coefficient": options.climb_coefficient,
-        },
+        parameters=_parameters(options, settings, cost, seeded=seeds is not None),
     )
+
+
+def _parameters(
+    options: PlanOptions, settings: SwarmSettings, cost: PathCost, *, seeded: bool
+) -> dict[str, Any]:
+    """Every setting the run used, for the report."""
+    return {
+        **dataclasses.asdict(settings),
+        "paper_faithful": options.paper_faithful,
+        "seed_fraction": options.seed_fraction if seeded else 0.0,
+        "node_order": cost.node_order,
+        "smoothing": options.smoothing,
+        "samples_per_segment": cost.samples_per_segment,
+        "penalty_per_m": cost.penalty_per_m,
+        "penalty_offset": cost.penalty_offset,
+        "turn_coefficient": options.turn_coefficient,
+        "climb_coefficient": options.climb_coefficient,
+    }
+
+
+def _decoded(cost: PathCost, best_path: BestPath) -> Callable[[FloatArray], None]:
+    def on_leader(position: FloatArray) -> None:
+        best_path(cost.decode(position[None, :])[0])
+
+    return on_leader
 
 
 def plan_or_invalid(

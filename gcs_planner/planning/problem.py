@@ -13,6 +13,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from gcs_planner.planning.boundary import boundary_polygon, check_rally
+from gcs_planner.planning.defaults import MAX_GRID_CELLS
 from gcs_planner.planning.errors import (
     INVALID_GOAL,
     INVALID_SCENARIO,
@@ -23,13 +25,14 @@ from gcs_planner.planning.scenario import Endpoint, Scenario
 from gcs_planner.planning.terrain import Terrain
 
 FloatArray = NDArray[np.float64]
+_SAME_POSITION_M = 1e-3  # start and goal closer than this horizontally are one position
 
 
 @dataclass(frozen=True)
 class ScenarioLimits:
     """What one scenario may ask of the planner (the service lowers these)."""
 
-    max_cells: int = 4_000_000
+    max_cells: int = MAX_GRID_CELLS
     max_threats: int = 100
 
 
@@ -70,6 +73,9 @@ class PlanningProblem:
     min_agl_m: float
     max_agl_m: float
     weights: tuple[float, float, float, float]  # length, threat, altitude, smoothness
+    max_climb_deg: float | None = None  # steepest climbing leg (None: no limit)
+    max_descent_deg: float | None = None  # steepest descending leg (None: no limit)
+    boundary_m: FloatArray | None = None  # (V, 2) polygon the path must stay in (None: the grid)
 
     @property
     def n_threats(self) -> int:
@@ -124,6 +130,9 @@ class PlanningProblem:
                 scenario.weights.altitude,
                 scenario.weights.smoothness,
             ),
+            max_climb_deg=uav.max_climb_deg,
+            max_descent_deg=uav.max_descent_deg,
+            boundary_m=boundary_polygon(scenario),
         )
         for index, radius in enumerate(problem.threat_radius_m):
             if not radius > 0:
@@ -139,6 +148,9 @@ class PlanningProblem:
                     status,
                 )
             problem._check_clear(name, point, status)
+        if not scenario.loiter:
+            _check_distinct(scenario.start, scenario.goal)
+        check_rally(scenario, terrain)
         return problem
 
     def _check_clear(self, name: str, point: FloatArray, status: str) -> None:
@@ -168,6 +180,17 @@ def _check_finite(scenario: Scenario) -> None:
         for name, value in model.model_dump().items():
             if isinstance(value, float) and not math.isfinite(value):
                 raise ScenarioError(f"{prefix}.{name}", "must be a finite number")
+
+
+def _check_distinct(start: Endpoint, goal: Endpoint) -> None:
+    """A goal at the start's position has no route to plan unless a loiter is asked for."""
+    if math.hypot(goal.x_m - start.x_m, goal.y_m - start.y_m) < _SAME_POSITION_M:
+        raise ScenarioError(
+            "goal",
+            f'is at the start\'s position ({goal.x_m:g}, {goal.y_m:g}) m; set "loiter": true '
+            "to plan a loop back to the start",
+            INVALID_GOAL,
+        )
 
 
 def _endpoint(point: Endpoint, terrain: Terrain, name: str, status: str) -> FloatArray:

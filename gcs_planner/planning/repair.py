@@ -7,8 +7,10 @@ ends are at or above `top + D`, while the spline flown through the nodes can sag
 below the nodes over the threat. Such small misses are repaired on the dense path itself: every
 sample outside [ground + min_agl, ground + max_agl] is moved vertically just inside the band,
 and both ends of every step that enters a threat's collision zone below `top + D` are lifted
-just above it. The horizontal track is unchanged, and the result is verified again like any
-other path.
+just above it. Then a leg whose interior still leaves the band (bilinear terrain kinks at cell
+edges between the samples; its exact extremes say by how much) has both its ends moved by that
+much plus the inset. The horizontal track is unchanged, and the result is verified again like
+any other path.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from gcs_planner.planning.exact import agl_extremes
 from gcs_planner.planning.geometry import point_segment_distance
 from gcs_planner.planning.problem import PlanningProblem
 
@@ -54,20 +57,62 @@ def repair_altitude(
     to aim inside it."""
     x, y, z = path[:, 0], path[:, 1], path[:, 2]
     ground = problem.terrain.height_at(x, y)
-    inset_m = min(0.5, 0.25 * (problem.max_agl_m - problem.min_agl_m))
+    inset_m = _inset_m(problem)
     floor = ground + problem.min_agl_m
     ceiling = ground + problem.max_agl_m
     overflight = _overflight_floor(problem, path)
     floor_target = np.maximum(floor + inset_m, overflight + inset_m)
     outside = (z < floor) | (z > ceiling) | (z < overflight)
-    if not outside.any():
+    if outside.any():
+        if (floor_target > ceiling - inset_m)[outside].any():
+            return None  # an overflight that the band does not leave room for
+        repaired = path.copy()
+        repaired[outside, 2] = np.clip(z, floor_target, ceiling - inset_m)[outside]
+    else:
+        repaired = path
+    shift_m = _leg_shift_m(problem, repaired, inset_m)
+    if shift_m is None:
+        return None
+    if shift_m.any():
+        repaired = repaired.copy()
+        repaired[:, 2] += shift_m
+    if repaired is path:
         return path, 0.0
-    if (floor_target > ceiling - inset_m)[outside].any():
-        return None  # an overflight that the band does not leave room for
-    target = np.clip(z, floor_target, ceiling - inset_m)
-    change_m = float(np.abs(target - z)[outside].max())
+    change_m = float(np.abs(repaired[:, 2] - z).max())
     if change_m > max_change_m:
         return None
-    repaired = path.copy()
-    repaired[outside, 2] = target[outside]
     return repaired, change_m
+
+
+def _inset_m(problem: PlanningProblem) -> float:
+    """How far inside the band a repair aims."""
+    return min(0.5, 0.25 * (problem.max_agl_m - problem.min_agl_m))
+
+
+def _leg_shift_m(problem: PlanningProblem, path: FloatArray, inset_m: float) -> FloatArray | None:
+    """(M,) vertical moves of the samples that bring back into the band the legs whose
+    interior leaves it while both ends are inside (bilinear terrain kinks at cell edges between
+    samples). Moving both ends of a leg by the same amount moves every point of it by that
+    amount, so each sample takes the largest move of its two legs; None when a sample would
+    have to move both up and down."""
+    extremes = agl_extremes(problem.terrain, path[:-1], path[1:])
+    lift = np.where(
+        extremes.min_agl_m < problem.min_agl_m,
+        problem.min_agl_m + inset_m - extremes.min_agl_m,
+        0.0,
+    )
+    drop = np.where(
+        extremes.max_agl_m > problem.max_agl_m,
+        extremes.max_agl_m - (problem.max_agl_m - inset_m),
+        0.0,
+    )
+    up = np.zeros(path.shape[0])  # sample i takes the larger move of legs i - 1 and i
+    up[:-1] = lift
+    np.maximum(up[1:], lift, out=up[1:])
+    down = np.zeros(path.shape[0])
+    down[:-1] = drop
+    np.maximum(down[1:], drop, out=down[1:])
+    if ((up > 0.0) & (down > 0.0)).any():
+        return None
+    shift: FloatArray = up - down
+    return shift

@@ -1,4 +1,8 @@
-"""The planner's result: status, cost terms, nodes, dense path, verification figures."""
+"""The planner's result: status, cost terms, nodes, dense path, verification figures.
+
+`PlannerStatus` is the planning core's verdict on one plan; the service's job status (queued,
+running, ...) is a different vocabulary (`gcs_planner.api.models`) that only reuses the words
+"feasible" and "infeasible" for a job that finished with such a plan."""
 
 from __future__ import annotations
 
@@ -15,7 +19,10 @@ from gcs_planner.planning.errors import ScenarioError
 FloatArray = NDArray[np.float64]
 
 
-class PlanStatus(StrEnum):
+class PlannerStatus(StrEnum):
+    """FEASIBLE: the flown path passed the exact check. INFEASIBLE: the best path found fails
+    it (the reasons say where). INVALID_*: the scenario was refused before planning."""
+
     FEASIBLE = "feasible"
     INFEASIBLE = "infeasible"
     INVALID_START = "invalid_start"
@@ -25,7 +32,12 @@ class PlanStatus(StrEnum):
 
 @dataclass(frozen=True)
 class CostTerms:
-    """The optimised node path's cost: total = sum w_k F_k (+ penalty when violation > 0)."""
+    """The optimised node path's cost: total = sum w_k F_k (+ penalty when the optimiser saw a
+    violation), and the violations.
+
+    `violation` (m) is the exact check's figure for the verified flown path (`PathCheck.
+    violation_m`): 0 exactly when the plan is feasible. `optimiser_violation` (m) is what the
+    optimiser's sampled cost saw on the node path, which `total` was penalised with."""
 
     total: float
     length: float
@@ -33,27 +45,44 @@ class CostTerms:
     altitude: float
     smoothness: float
     violation: float
+    optimiser_violation: float
 
     @classmethod
-    def from_breakdown(cls, terms: CostBreakdown, index: int = 0) -> CostTerms:
+    def from_breakdown(
+        cls, terms: CostBreakdown, verified_violation_m: float, index: int = 0
+    ) -> CostTerms:
         return cls(
             total=float(terms.total[index]),
             length=float(terms.length[index]),
             threat=float(terms.threat[index]),
             altitude=float(terms.altitude[index]),
             smoothness=float(terms.smoothness[index]),
-            violation=float(terms.violation[index]),
+            violation=float(verified_violation_m),
+            optimiser_violation=float(terms.violation[index]),
         )
+
+
+@dataclass(frozen=True)
+class PlanAttempt:
+    """One optimiser run of a plan: its node count, the optimiser's best cost, whether its
+    verified path was feasible, and why another run followed it ("" for the last run)."""
+
+    nodes: int
+    cost: float
+    feasible: bool
+    violation_m: float
+    retry_reason: str = ""
 
 
 @dataclass(eq=False)  # holds arrays: identity, not value, equality
 class PlanResult:
     """`nodes_local` (n, 3) and `path_local` (M, 3) hold [x_m, y_m, alt_amsl_m]; `path_local`
     is the dense smoothed path that was verified. `min_threat_clearance_m` is +inf without
-    threats; the AGL and clearance figures are NaN for invalid scenarios."""
+    threats; the AGL and clearance figures are NaN for invalid scenarios. `attempts` lists
+    every optimiser run (more than one when the planner retried with more nodes); `nodes` is
+    the kept run's node count."""
 
-    status: PlanStatus
-    feasible: bool
+    status: PlannerStatus
     algorithm: str
     seed: int
     runtime_s: float
@@ -72,6 +101,15 @@ class PlanResult:
     seeded: bool = False
     evaluations: int = 0
     parameters: dict[str, Any] = field(default_factory=dict)
+    attempts: list[PlanAttempt] = field(default_factory=list)
+
+    @property
+    def feasible(self) -> bool:
+        return self.status == PlannerStatus.FEASIBLE
+
+    @property
+    def retried(self) -> bool:
+        return len(self.attempts) > 1
 
     @property
     def path_length_m(self) -> float:
@@ -84,8 +122,7 @@ class PlanResult:
     def invalid(cls, error: ScenarioError, algorithm: str, seed: int) -> PlanResult:
         """A result for a scenario refused before planning (status from the error)."""
         return cls(
-            status=PlanStatus(error.status),
-            feasible=False,
+            status=PlannerStatus(error.status),
             algorithm=algorithm,
             seed=seed,
             runtime_s=0.0,

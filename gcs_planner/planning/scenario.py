@@ -4,6 +4,10 @@ Local frame: x east, y north, metres; the terrain grid's south-west cell centre 
 `Threat.top_m` is the threat's top altitude AMSL (None: unbounded height). Altitudes of the start
 and goal are given above ground (AGL). Use `parse_scenario` to turn any input into a `Scenario`
 or a `ScenarioError` naming the field.
+
+Every number is bounded to what makes physical sense (the bounds are in the JSON Schema), so no
+magnitude can overflow the planner's arithmetic: positions within 10 000 km of the origin, cells
+of 1 cm to 100 km, altitudes from 12 km below to 100 km above sea level, and no NaN or infinity.
 """
 
 from __future__ import annotations
@@ -21,23 +25,33 @@ from pydantic import (
     field_validator,
 )
 
+from gcs_planner.planning.defaults import MAX_SYNTHETIC_SIDE
 from gcs_planner.planning.errors import ScenarioError
 
-CellSize = float | tuple[float, float]
+COORDINATE_LIMIT_M = 1e7  # |x|, |y| of positions: 10 000 km, beyond any one terrain
+MIN_CELL_SIZE_M = 0.01
+MAX_CELL_SIZE_M = 100_000.0
+MIN_ALTITUDE_M = -12_000.0  # below the deepest ocean trench (AMSL)
+MAX_ALTITUDE_M = 100_000.0  # the Karman line (AMSL), also the highest height above ground
+MAX_RADIUS_M = 1e6
+MAX_UAV_DIAMETER_M = 1000.0
+MAX_WEIGHT = 1e6
+MAX_SEED = 2**32 - 1
+
+Coordinate = Annotated[float, Field(ge=-COORDINATE_LIMIT_M, le=COORDINATE_LIMIT_M)]
+CellLength = Annotated[float, Field(ge=MIN_CELL_SIZE_M, le=MAX_CELL_SIZE_M)]
+Altitude = Annotated[float, Field(ge=MIN_ALTITUDE_M, le=MAX_ALTITUDE_M)]
+HeightAboveGround = Annotated[float, Field(ge=0.0, le=MAX_ALTITUDE_M)]
+CellSize = Annotated[
+    Annotated[CellLength, Tag("CellNumber")]
+    | Annotated[tuple[CellLength, CellLength], Tag("CellPair")],
+    Discriminator(lambda value: "CellPair" if isinstance(value, list | tuple) else "CellNumber"),
+]
+Weight = Annotated[float, Field(ge=0.0, le=MAX_WEIGHT)]
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-def _check_cell_size(value: CellSize | None) -> CellSize | None:
-    if value is None:
-        return None
-    sizes = (value,) if isinstance(value, float | int) else value
-    for size in sizes:
-        if not size > 0:
-            raise ValueError("cell sizes must be positive numbers of metres")
-    return value
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class Origin(_Model):
@@ -53,19 +67,15 @@ class FileTerrain(_Model):
     A relative path resolves against the scenario file's folder. `cell_size_m` overrides what the
     file carries ([dx, dy] if not square)."""
 
-    file: str = Field(min_length=1)
+    file: str = Field(min_length=1, max_length=4096)
     cell_size_m: CellSize | None = None
-
-    _sizes = field_validator("cell_size_m")(_check_cell_size)
 
 
 class GridTerrain(_Model):
     """An inline grid of elevations in metres AMSL, rows north to south."""
 
-    grid_m: list[list[float]] = Field(min_length=2)
+    grid_m: list[list[Altitude]] = Field(min_length=2)
     cell_size_m: CellSize
-
-    _sizes = field_validator("cell_size_m")(_check_cell_size)
 
     @field_validator("grid_m")
     @classmethod
@@ -79,14 +89,17 @@ class GridTerrain(_Model):
 class SyntheticSpec(_Model):
     """Gaussian peaks on a flat base (like the paper's experiments), drawn from `seed`."""
 
-    rows: int = Field(default=200, ge=2, le=4000)
-    cols: int = Field(default=200, ge=2, le=4000)
-    cell_size_m: float = Field(default=25.0, gt=0)
-    base_m: float = 0.0
+    rows: int = Field(default=200, ge=2, le=MAX_SYNTHETIC_SIDE)
+    cols: int = Field(default=200, ge=2, le=MAX_SYNTHETIC_SIDE)
+    cell_size_m: CellLength = 25.0
+    base_m: Altitude = 0.0
     peaks: int = Field(default=8, ge=0, le=200)
-    peak_height_m: tuple[float, float] = (100.0, 400.0)
-    peak_sigma_m: tuple[float, float] = (200.0, 600.0)
-    seed: int = Field(default=0, ge=0)
+    peak_height_m: tuple[HeightAboveGround, HeightAboveGround] = (100.0, 400.0)
+    peak_sigma_m: tuple[
+        Annotated[float, Field(ge=MIN_CELL_SIZE_M, le=MAX_RADIUS_M)],
+        Annotated[float, Field(ge=MIN_CELL_SIZE_M, le=MAX_RADIUS_M)],
+    ] = (200.0, 600.0)
+    seed: int = Field(default=0, ge=0, le=MAX_SEED)
 
     @field_validator("peak_height_m", "peak_sigma_m")
     @classmethod
@@ -109,7 +122,7 @@ class BuiltinTerrain(_Model):
 class StoredTerrain(_Model):
     """A terrain uploaded to the service, looked up by id."""
 
-    id: str = Field(min_length=1)
+    id: str = Field(min_length=1, max_length=64)
 
 
 _TERRAIN_KEYS = (
@@ -151,25 +164,28 @@ TerrainSpec = Annotated[
 class Endpoint(_Model):
     """Start or goal: local position and height above ground."""
 
-    x_m: float
-    y_m: float
-    agl_m: float
+    x_m: Coordinate
+    y_m: Coordinate
+    agl_m: HeightAboveGround
 
 
 class Threat(_Model):
     """A vertical cylinder: centre, radius and top altitude AMSL (None: unbounded)."""
 
-    x_m: float
-    y_m: float
-    radius_m: float = Field(gt=0)
-    top_m: float | None = None
+    x_m: Coordinate
+    y_m: Coordinate
+    radius_m: float = Field(gt=0, le=MAX_RADIUS_M)
+    top_m: Altitude | None = None
 
 
 class Uav(_Model):
-    diameter_m: float = Field(ge=0)
-    danger_margin_m: float = Field(ge=0)
-    min_agl_m: float = Field(ge=0)
-    max_agl_m: float = Field(gt=0)
+    diameter_m: float = Field(ge=0, le=MAX_UAV_DIAMETER_M)
+    danger_margin_m: float = Field(ge=0, le=MAX_RADIUS_M)
+    min_agl_m: HeightAboveGround
+    max_agl_m: float = Field(gt=0, le=MAX_ALTITUDE_M)
+    # Steepest leg the UAV may fly, degrees from the horizontal (None: no limit).
+    max_climb_deg: float | None = Field(default=None, gt=0, lt=90)
+    max_descent_deg: float | None = Field(default=None, gt=0, lt=90)
 
     @field_validator("max_agl_m")
     @classmethod
@@ -180,18 +196,31 @@ class Uav(_Model):
         return value
 
 
+class Rally(_Model):
+    """A rally point: local position and height above ground (uploaded relative to home)."""
+
+    x_m: Coordinate
+    y_m: Coordinate
+    agl_m: HeightAboveGround
+
+
+MAX_BOUNDARY_VERTICES = 200  # an ArduPilot fence holds at most 255 items (84 on a Pixhawk)
+MAX_RALLY_POINTS = 50
+BoundaryVertex = tuple[Coordinate, Coordinate]  # [x_m, y_m]
+
+
 class Weights(_Model):
     """Weights w1..w4 of eq. 7: length (m), threat (m), altitude std (m), smoothness (rad)."""
 
-    length: float = Field(default=1.0, ge=0)
-    threat: float = Field(default=1.0, ge=0)
-    altitude: float = Field(default=1.0, ge=0)
-    smoothness: float = Field(default=1.0, ge=0)
+    length: Weight = 1.0
+    threat: Weight = 1.0
+    altitude: Weight = 1.0
+    smoothness: Weight = 1.0
 
 
 class Scenario(_Model):
     version: Literal[1]
-    name: str = Field(min_length=1)
+    name: str = Field(min_length=1, max_length=200)
     origin: Origin
     terrain: TerrainSpec
     start: Endpoint
@@ -199,8 +228,17 @@ class Scenario(_Model):
     threats: list[Threat] = []
     uav: Uav
     weights: Weights = Weights()
+    # True: the goal may be the start's position (a loop back to it); otherwise refused.
+    loiter: bool = False
+    # The inclusion polygon [[x_m, y_m], ...] of the fence (default: the terrain's extent).
+    boundary: (
+        Annotated[list[BoundaryVertex], Field(min_length=3, max_length=MAX_BOUNDARY_VERTICES)]
+        | None
+    ) = None
+    rally: Annotated[list[Rally], Field(max_length=MAX_RALLY_POINTS)] = []
 
 
+FINITE_NUMBER = "must be a finite number"
 _TYPE_PARTS = frozenset({"float", "int", "str", "bool", "none", "list", "dict", "tuple"})
 
 
@@ -221,6 +259,8 @@ def scenario_error_from_validation(error: ValidationError) -> ScenarioError:
     """The first pydantic error as a ScenarioError with a dotted field path."""
     first = error.errors()[0]
     message = first["msg"].removeprefix("Value error, ")
+    if first["type"] == "finite_number":
+        message = FINITE_NUMBER
     return ScenarioError(_field_path(first["loc"]), message)
 
 

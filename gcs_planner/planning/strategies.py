@@ -286,34 +286,3 @@ class CauchyMutation:
     ) -> None:
         """The literal eq. 19 on every particle, in place, with the (N, D) Cauchy `numbers`."""
         positions += positions * numbers * self.step_scale(k, total)
-
-    def literal_positions(
-        self, positions: FloatArray, k: float, total: float, rng: np.random.Generator
-    ) -> None:
-        """Apply the literal eq. 19 to every particle, in place."""
-        self.apply_literal(positions, cauchy(rng, positions.shape), k, total)
-
-    def mutate(
-        self,
-        parents: FloatArray,
-        k: float,
-        total: float,
-        lower: FloatArray,
-        upper: FloatArray,
-        rng: np.random.Generator,
-    ) -> FloatArray:
-        """(m, D) Cauchy mutants of the (m, D) parents, clipped to the bounds."""
-        steps = self.masked_steps(rng, parents.shape[0], k, total, lower, upper)
-        return np.asarray(self.apply_notes(parents, steps, lower, upper), dtype=np.float64)
-
-    def best_mutants(
-        self,
-        best: FloatArray,
-        k: float,
-        total: float,
-        lower: FloatArray,
-        upper: FloatArray,
-        rng: np.random.Generator,
-    ) -> FloatArray:
-        """(mutants, D) mutants of the (D,) global best."""
-        return self.mutate(np.tile(best, (self.mutants, 1)), k, total, lower, upper, rng)

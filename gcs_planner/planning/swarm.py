@@ -47,6 +47,7 @@ from gcs_planner.planning.strategies import (
 FloatArray = NDArray[np.float64]
 CostFunction = Callable[[FloatArray], FloatArray]
 Progress = Callable[[int, int, float], None]
+LeaderSink = Callable[[FloatArray], None]  # the leader's (D,) position after each iteration
 
 
 @dataclass(frozen=True)
@@ -194,31 +195,47 @@ def _accept_mutants(
     best_values[parents[better]] = mutant_values[better]
 
 
-def run_swarm(
+@dataclass(eq=False)  # holds arrays
+class _Swarm:
+    """The engine's working state, all (N, D) in the working dtype unless noted: `batch` is
+    the swarm followed by the m mutants (the cost's one input), `positions` its first N rows;
+    `low`/`high` and `v_low`/`v_high` the position and velocity bounds as full arrays."""
+
+    batch: NDArray[Any]
+    velocities: NDArray[Any]
+    low: NDArray[Any]
+    high: NDArray[Any]
+    v_low: NDArray[Any]
+    v_high: NDArray[Any]
+    best_positions: NDArray[Any]
+    best_values: FloatArray  # (N,)
+    leader: _Leader
+    count: int
+
+    @property
+    def positions(self) -> NDArray[Any]:
+        return self.batch[: self.count]
+
+    @property
+    def mutants(self) -> NDArray[Any]:
+        return self.batch[self.count :]
+
+
+def _start(
     cost: CostFunction,
     lower: FloatArray,
     upper: FloatArray,
     strategy: Strategy,
     settings: SwarmSettings,
     rng: np.random.Generator,
-    *,
-    seed_positions: FloatArray | None = None,
-    progress: Progress | None = None,
-) -> SwarmResult:
-    """Minimise `cost` ((N, D) -> (N,)) over the box [lower, upper] (each (D,)).
-
-    The swarm's state is float32 (`settings.precision`), and so are the positions `cost`
-    receives (the swarm and its Cauchy mutants in one (N + m, D) call; `cost` must not
-    modify them). `seed_positions` ((m, D), m <= N) replace the first m initial particles.
-    `progress(iteration, iterations, best_cost)` is called after every iteration; whatever it
-    raises propagates (that is how a caller cancels)."""
-    count, total = settings.particles, settings.iterations
-    if count < 1 or total < 1:
-        raise ValueError("particles and iterations must be at least 1")
+    seed_positions: FloatArray | None,
+) -> _Swarm:
+    """Initial positions (the first of them replaced by the seeds), velocities and bests."""
+    count = settings.particles
     dt = np.float32 if settings.precision == "float32" else np.float64
     mutation = strategy.mutation
     extra = mutation.mutant_count(count) if mutation is not None else 0
-    batch: NDArray[Any] = np.empty((count + extra, lower.size), dt)  # swarm, then mutants
+    batch: NDArray[Any] = np.empty((count + extra, lower.size), dt)
     positions = batch[:count]
     positions[...] = strategy.initializer(rng, lower, upper, count)
     if seed_positions is not None and len(seed_positions):
@@ -235,55 +252,114 @@ def run_swarm(
     velocities -= 1.0
     velocities *= v_max * dt(settings.initial_velocity_fraction)
     v_high = np.broadcast_to(v_max, positions.shape).copy()
-    v_low = -v_high
     values = np.asarray(cost(positions), dtype=np.float64)
-    best_positions = positions.copy()
-    best_values = values.copy()
-    leader = int(np.argmin(best_values))
-    state = _Leader(best_positions[leader].copy(), float(best_values[leader]), positions.shape)
+    leader = int(np.argmin(values))
+    return _Swarm(
+        batch=batch,
+        velocities=velocities,
+        low=low,
+        high=high,
+        v_low=-v_high,
+        v_high=v_high,
+        best_positions=positions.copy(),
+        best_values=values.copy(),
+        leader=_Leader(positions[leader].copy(), float(values[leader]), positions.shape),
+        count=count,
+    )
+
+
+def _fly(
+    swarm: _Swarm,
+    inertia: float,
+    scaled: NDArray[Any],
+    buffer: NDArray[Any],
+) -> None:
+    """One velocity and position update, in place: v = w v + c1 r1 (p - x) + c2 r2 (g - x),
+    clamped; x += v (`scaled` holds c1 r1 and c2 r2; `buffer` is scratch)."""
+    positions, velocities = swarm.positions, swarm.velocities
+    velocities *= inertia
+    np.subtract(swarm.best_positions, positions, out=buffer)
+    buffer *= scaled[0]
+    velocities += buffer
+    np.subtract(swarm.leader.rows, positions, out=buffer)
+    buffer *= scaled[1]
+    velocities += buffer
+    np.minimum(velocities, swarm.v_high, out=velocities)
+    np.maximum(velocities, swarm.v_low, out=velocities)
+    positions += velocities
+
+
+def _keep_bests(swarm: _Swarm, batch_values: FloatArray, parents: NDArray[np.intp] | None) -> None:
+    """Update the personal bests from the swarm's values, let the mutants compete, and offer
+    the leader the best of them."""
+    count = swarm.count
+    values = batch_values[:count]
+    improved = np.flatnonzero(values < swarm.best_values)
+    swarm.best_positions[improved] = swarm.positions[improved]
+    swarm.best_values[improved] = values[improved]
+    extra = swarm.batch.shape[0] - count
+    if extra:
+        _accept_mutants(
+            swarm.mutants, batch_values[count:], parents, swarm.best_positions, swarm.best_values
+        )
+    leader = int(np.argmin(swarm.best_values))
+    swarm.leader.offer(swarm.best_positions[leader], float(swarm.best_values[leader]))
+    if extra and parents is None:
+        pick = int(np.argmin(batch_values[count:]))
+        swarm.leader.offer(swarm.batch[count + pick], float(batch_values[count + pick]))
+
+
+def run_swarm(
+    cost: CostFunction,
+    lower: FloatArray,
+    upper: FloatArray,
+    strategy: Strategy,
+    settings: SwarmSettings,
+    rng: np.random.Generator,
+    *,
+    seed_positions: FloatArray | None = None,
+    progress: Progress | None = None,
+    on_leader: LeaderSink | None = None,
+) -> SwarmResult:
+    """Minimise `cost` ((N, D) -> (N,)) over the box [lower, upper] (each (D,)).
+
+    The swarm's state is float32 (`settings.precision`), and so are the positions `cost`
+    receives (the swarm and its Cauchy mutants in one (N + m, D) call; `cost` must not
+    modify them). `seed_positions` ((m, D), m <= N) replace the first m initial particles.
+    `progress(iteration, iterations, best_cost)` is called after every iteration; whatever it
+    raises propagates (that is how a caller cancels). `on_leader(best_position)` is called just
+    before it (the (D,) position is the swarm's own buffer: copy what you keep)."""
+    count, total = settings.particles, settings.iterations
+    if count < 1 or total < 1:
+        raise ValueError("particles and iterations must be at least 1")
+    swarm = _start(cost, lower, upper, strategy, settings, rng, seed_positions)
+    mutation = strategy.mutation
     history: list[float] = []
     inertia = [strategy.inertia(k, total) for k in range(total)]
     learning = [strategy.learning(k, total) for k in range(total)]
-    buffer = np.empty_like(positions)
-    scaled = np.empty((2, *positions.shape), dt)  # c1 r1 and c2 r2
+    buffer = np.empty_like(swarm.positions)
+    scaled = np.empty((2, *swarm.positions.shape), swarm.batch.dtype)  # c1 r1 and c2 r2
     for k in range(total):
-        rng.random(out=scaled, dtype=dt)
+        rng.random(out=scaled, dtype=swarm.batch.dtype)
         scaled[0] *= learning[k][0]
         scaled[1] *= learning[k][1]
-        mutated = mutation.draw(rng, k, total, lower, upper, count) if mutation else None
-        velocities *= inertia[k]
-        np.subtract(best_positions, positions, out=buffer)
-        buffer *= scaled[0]
-        velocities += buffer
-        np.subtract(state.rows, positions, out=buffer)
-        buffer *= scaled[1]
-        velocities += buffer
-        np.minimum(velocities, v_high, out=velocities)
-        np.maximum(velocities, v_low, out=velocities)
-        positions += velocities
-        parents = mutated.parents if mutated is not None else None
-        if mutation is not None and mutated is not None and mutation.form == "literal":
-            mutation.apply_literal(positions, mutated.steps, k + 1, total)
-        np.minimum(positions, high, out=positions)
-        np.maximum(positions, low, out=positions)
-        if extra and mutation is not None and mutated is not None:
-            base = best_positions[parents] if parents is not None else state.best
-            mutation.apply_notes(base, mutated.steps, lower, upper, out=batch[count:])
-        batch_values = np.asarray(cost(batch), dtype=np.float64)
-        values = batch_values[:count]
-        improved = np.flatnonzero(values < best_values)
-        best_positions[improved] = positions[improved]
-        best_values[improved] = values[improved]
-        if extra:
-            mutant_values = batch_values[count:]
-            _accept_mutants(batch[count:], mutant_values, parents, best_positions, best_values)
-        leader = int(np.argmin(best_values))
-        state.offer(best_positions[leader], float(best_values[leader]))
-        if extra and parents is None:
-            pick = int(np.argmin(batch_values[count:]))
-            state.offer(batch[count + pick], float(batch_values[count + pick]))
-        history.append(state.value)
+        drawn = mutation.draw(rng, k, total, lower, upper, count) if mutation else None
+        _fly(swarm, inertia[k], scaled, buffer)
+        parents = drawn.parents if drawn is not None else None
+        if mutation is not None and drawn is not None and mutation.form == "literal":
+            mutation.apply_literal(swarm.positions, drawn.steps, k + 1, total)
+        np.minimum(swarm.positions, swarm.high, out=swarm.positions)
+        np.maximum(swarm.positions, swarm.low, out=swarm.positions)
+        if swarm.mutants.shape[0] and mutation is not None and drawn is not None:
+            base = swarm.best_positions[parents] if parents is not None else swarm.leader.best
+            mutation.apply_notes(base, drawn.steps, lower, upper, out=swarm.mutants)
+        _keep_bests(swarm, np.asarray(cost(swarm.batch), dtype=np.float64), parents)
+        history.append(swarm.leader.value)
+        if on_leader is not None:
+            on_leader(swarm.leader.best)
         if progress is not None:
-            progress(k + 1, total, state.value)
-    evaluations = (count + extra) * total + count
-    return SwarmResult(state.best.astype(np.float64), state.value, history, evaluations)
+            progress(k + 1, total, swarm.leader.value)
+    evaluations = swarm.batch.shape[0] * total + count
+    return SwarmResult(
+        swarm.leader.best.astype(np.float64), swarm.leader.value, history, evaluations
+    )

@@ -14,9 +14,11 @@ is vectorised over points, segments and discs (100 threats take well under a sec
 Which threats are discs (threats with a finite top may be overflown) is decided by
 `gcs_planner.planning.seeding.problem_discs`.
 
-Detour alternatives: for the threats nearest the start-goal line, each is forced to be passed on
-its left or its right side (a ray from its centre, perpendicular to the start-goal line, is made
-impassable on the other side); the shortest path of each combination is one alternative.
+The map: with `bounds` (the terrain's rectangle) the path must stay inside it too. The rectangle
+is convex, so a taut path never bends at its edges: it is enough to drop the tangent points
+outside it and the arcs that leave it (the part of a circle beyond an edge is one angular
+interval, like the part inside another disc). A wall of discs from edge to edge then has no path
+(length inf) instead of one round its end outside the map. Detour alternatives are in `detours`.
 
 Pure numpy/scipy, no I/O. Points are `(x_m, y_m)` in the local frame.
 """
@@ -37,6 +39,7 @@ FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 BoolArray = NDArray[np.bool_]
 Point = Sequence[float] | FloatArray  # (x_m, y_m)
+Bounds = tuple[float, float, float, float]  # x_min_m, y_min_m, x_max_m, y_max_m
 
 _EPS_REL = 1e-9
 _ARC_STEP_RAD = math.radians(2.0)
@@ -71,7 +74,7 @@ def drop_contained(discs: Sequence[Disc]) -> list[Disc]:
     """The discs not inside (or equal to) another one: the same free space, fewer obstacles."""
     if not discs:
         return []
-    c, r = _arrays(discs)
+    c, r = disc_arrays(discs)
     dist = np.hypot(c[:, None, 0] - c[None, :, 0], c[:, None, 1] - c[None, :, 1])
     inside = dist + r[:, None] <= r[None, :]  # [i, j]: disc i inside disc j
     same = inside & inside.T  # equal (to rounding): keep the first of them
@@ -82,7 +85,7 @@ def drop_contained(discs: Sequence[Disc]) -> list[Disc]:
     return [disc for index, disc in enumerate(discs) if not gone[index]]
 
 
-def _arrays(discs: Sequence[Disc]) -> tuple[FloatArray, FloatArray]:
+def disc_arrays(discs: Sequence[Disc]) -> tuple[FloatArray, FloatArray]:
     centres = np.array([[d.x_m, d.y_m] for d in discs], dtype=float).reshape(-1, 2)
     radii = np.array([d.radius_m for d in discs], dtype=float)
     return centres, radii
@@ -102,10 +105,11 @@ def _segments_clear(p: FloatArray, q: FloatArray, c: FloatArray, r: FloatArray) 
 
 
 @dataclass
-class _Graph:
+class VisibilityGraph:
     """Nodes `points` (P, 2); edges a-b with weight, and for arcs (disc >= 0) start and sweep."""
 
     discs: list[Disc]
+    bounds: Bounds | None
     points: FloatArray
     edge_a: IntArray
     edge_b: IntArray
@@ -168,12 +172,34 @@ def _tangent_candidates(
     )
 
 
+def _outside_intervals(
+    c: FloatArray, r: FloatArray, bounds: Bounds | None
+) -> tuple[FloatArray, FloatArray]:
+    """Per disc and map edge (K, 4): the centre angle and half-width of the part of the circle
+    beyond the edge (half-width -1 where the circle stays inside it)."""
+    if bounds is None:
+        return np.zeros((len(r), 0)), np.zeros((len(r), 0))
+    x_min, y_min, x_max, y_max = bounds
+    room = np.column_stack([x_max - c[:, 0], y_max - c[:, 1], c[:, 0] - x_min, c[:, 1] - y_min])
+    ratio = room / np.maximum(r, 1e-300)[:, None]
+    half = np.where(ratio < 1.0, np.arccos(np.clip(ratio, -1.0, 1.0)), -1.0)
+    centre = np.broadcast_to(np.array([0.0, 0.5, 1.0, 1.5]) * math.pi, half.shape)
+    return centre, half
+
+
 def _arcs(
-    disc_of: IntArray, angle_of: FloatArray, valid: BoolArray, c: FloatArray, r: FloatArray
+    disc_of: IntArray,
+    angle_of: FloatArray,
+    valid: BoolArray,
+    c: FloatArray,
+    r: FloatArray,
+    bounds: Bounds | None,
 ) -> tuple[IntArray, IntArray, IntArray, FloatArray, FloatArray]:
-    """Arcs between consecutive valid tangent points on each circle, outside the other discs."""
+    """Arcs between consecutive valid tangent points on each circle, outside the other discs
+    and inside the map."""
     out_a, out_b, out_k, out_s, out_w = [], [], [], [], []
     dist = np.hypot(c[:, None, 0] - c[None, :, 0], c[:, None, 1] - c[None, :, 1])
+    edge_centre, edge_half = _outside_intervals(c, r, bounds)
     for k in range(len(r)):
         ids = np.flatnonzero(valid & (disc_of == k)) + 2
         if len(ids) < 2:
@@ -185,10 +211,13 @@ def _arcs(
         sweep = (angle_of[nxt - 2] - start) % _TWO_PI
         others = np.flatnonzero((dist[k] < r[k] + r) & (dist[k] > np.abs(r[k] - r)))
         free = np.ones(len(ids), dtype=bool)
-        if len(others):
-            d = dist[k, others]
-            half = np.arccos(np.clip((d**2 + r[k] ** 2 - r[others] ** 2) / (2 * d * r[k]), -1, 1))
-            centre = np.arctan2(c[others, 1] - c[k, 1], c[others, 0] - c[k, 0])
+        d = dist[k, others]
+        half = np.arccos(np.clip((d**2 + r[k] ** 2 - r[others] ** 2) / (2 * d * r[k]), -1, 1))
+        centre = np.arctan2(c[others, 1] - c[k, 1], c[others, 0] - c[k, 0])
+        beyond = edge_half[k] >= 0.0
+        half = np.concatenate([half, edge_half[k][beyond]])
+        centre = np.concatenate([centre, edge_centre[k][beyond]])
+        if len(half):
             lo = (centre[None, :] - half[None, :] - start[:, None]) % _TWO_PI
             free = ~np.any((lo < sweep[:, None]) | (lo + 2 * half[None, :] > _TWO_PI), axis=1)
         out_a.append(ids[free])
@@ -203,9 +232,26 @@ def _arcs(
     return cat(out_a), cat(out_b), cat(out_k).astype(np.intp), cat(out_s), cat(out_w)
 
 
-def _build_graph(start: FloatArray, goal: FloatArray, all_discs: Sequence[Disc]) -> _Graph:
+def _inside(points: FloatArray, bounds: Bounds | None) -> BoolArray:
+    """(P,) mask: the points lie in the map (to rounding)."""
+    if bounds is None:
+        return np.ones(len(points), dtype=bool)
+    x_min, y_min, x_max, y_max = bounds
+    slack = 1e-9 * max(x_max - x_min, y_max - y_min, 1.0)
+    result: BoolArray = (
+        (points[:, 0] >= x_min - slack)
+        & (points[:, 0] <= x_max + slack)
+        & (points[:, 1] >= y_min - slack)
+        & (points[:, 1] <= y_max + slack)
+    )
+    return result
+
+
+def build_graph(
+    start: FloatArray, goal: FloatArray, all_discs: Sequence[Disc], bounds: Bounds | None = None
+) -> VisibilityGraph:
     discs = drop_contained(all_discs)
-    c, r = _arrays(discs)
+    c, r = disc_arrays(discs)
     disc_of, angle_of, seg_a, seg_b = _tangent_candidates(start, goal, c, r)
     tangent = c[disc_of] + r[disc_of, None] * np.column_stack([np.cos(angle_of), np.sin(angle_of)])
     points = np.vstack([start, goal, tangent])
@@ -215,12 +261,13 @@ def _build_graph(start: FloatArray, goal: FloatArray, all_discs: Sequence[Disc])
         inside = np.linalg.norm(part - c, axis=-1) < r * (1.0 - _EPS_REL)
         inside[np.arange(inside.shape[0]), disc_of[lo : lo + _CHUNK]] = False
         valid[lo : lo + _CHUNK] = ~inside.any(axis=1)
+    valid &= _inside(tangent, bounds)
     node_ok = np.concatenate([[True, True], valid])
     keep = node_ok[seg_a] & node_ok[seg_b]
     seg_a, seg_b = seg_a[keep], seg_b[keep]
     clear = _segments_clear(points[seg_a], points[seg_b], c, r)
     seg_a, seg_b = seg_a[clear], seg_b[clear]
-    arc_a, arc_b, arc_k, arc_s, arc_w = _arcs(disc_of, angle_of, valid, c, r)
+    arc_a, arc_b, arc_k, arc_s, arc_w = _arcs(disc_of, angle_of, valid, c, r, bounds)
     n_seg = len(seg_a)
     edge_a, edge_b = np.concatenate([seg_a, arc_a]), np.concatenate([seg_b, arc_b])
     weight = np.concatenate(
@@ -230,8 +277,9 @@ def _build_graph(start: FloatArray, goal: FloatArray, all_discs: Sequence[Disc])
     key = np.minimum(edge_a, edge_b) * len(points) + np.maximum(edge_a, edge_b)
     order = np.lexsort((weight, key))
     first = order[np.concatenate([[True], key[order][1:] != key[order][:-1]])[: len(order)]]
-    return _Graph(
+    return VisibilityGraph(
         discs=discs,
+        bounds=bounds,
         points=points,
         edge_a=edge_a[first],
         edge_b=edge_b[first],
@@ -253,7 +301,7 @@ def _arc_polyline(disc: Disc, start: float, sweep: float, forward: bool) -> Floa
     return pts if forward else pts[::-1]
 
 
-def _solve(graph: _Graph, allowed: BoolArray) -> tuple[float, FloatArray]:
+def solve(graph: VisibilityGraph, allowed: BoolArray) -> tuple[float, FloatArray]:
     """Dijkstra over the allowed edges; returns (length, polyline (M, 2)), (inf, empty) if none."""
     chosen = np.flatnonzero(allowed)
     n = len(graph.points)
@@ -283,123 +331,36 @@ def _solve(graph: _Graph, allowed: BoolArray) -> tuple[float, FloatArray]:
             start, sweep = float(graph.arc_start[edge]), float(graph.arc_sweep[edge])
             parts.append(_arc_polyline(graph.discs[k], start, sweep, forward))
         parts.append(graph.points[v][None, :])
-    return length, np.vstack(parts)
+    polyline = np.vstack(parts)
+    if graph.bounds is not None:  # circumscribed arc corners may poke out by 0.02 % of r
+        x_min, y_min, x_max, y_max = graph.bounds
+        polyline[:, 0] = np.clip(polyline[:, 0], x_min, x_max)
+        polyline[:, 1] = np.clip(polyline[:, 1], y_min, y_max)
+    return length, polyline
 
 
-def _check_endpoints(start: FloatArray, goal: FloatArray, discs: Sequence[Disc]) -> None:
-    c, r = _arrays(discs)
+def check_endpoints(
+    start: FloatArray, goal: FloatArray, discs: Sequence[Disc], bounds: Bounds | None = None
+) -> None:
+    """ValueError naming the end point that is inside a disc or outside the map."""
+    c, r = disc_arrays(discs)
     for name, point in (("start", start), ("goal", goal)):
+        if not _inside(point[None, :], bounds)[0]:
+            raise ValueError(f"{name}: outside the map")
         if np.any(np.hypot(point[0] - c[:, 0], point[1] - c[:, 1]) < r * (1.0 - _EPS_REL)):
             raise ValueError(f"{name}: inside a collision zone")
 
 
-def shortest_path(start_xy_m: Point, goal_xy_m: Point, discs: Sequence[Disc]) -> DetourPath:
-    """The exact shortest horizontal start-goal path outside every disc (length inf if none)."""
+def shortest_path(
+    start_xy_m: Point, goal_xy_m: Point, discs: Sequence[Disc], bounds: Bounds | None = None
+) -> DetourPath:
+    """The exact shortest horizontal start-goal path outside every disc and, with `bounds`,
+    inside the map (length inf if none)."""
     start, goal = np.asarray(start_xy_m, dtype=float), np.asarray(goal_xy_m, dtype=float)
-    _check_endpoints(start, goal, discs)
-    graph = _build_graph(start, goal, discs)
-    length, polyline = _solve(graph, np.ones(len(graph.weight), dtype=bool))
+    check_endpoints(start, goal, discs, bounds)
+    graph = build_graph(start, goal, discs, bounds)
+    length, polyline = solve(graph, np.ones(len(graph.weight), dtype=bool))
     return DetourPath(length, polyline)
-
-
-def _ray_crossings(graph: _Graph, origin: FloatArray, u: FloatArray) -> BoolArray:
-    """(E,) mask: the edge crosses the ray origin + t u, t > 0."""
-    p, q = graph.points[graph.edge_a], graph.points[graph.edge_b]
-    d = q - p
-    denom = u[0] * d[:, 1] - u[1] * d[:, 0]
-    safe = np.where(np.abs(denom) < 1e-15, 1.0, denom)
-    w = p - origin
-    t = (w[:, 0] * d[:, 1] - w[:, 1] * d[:, 0]) / safe
-    s = (w[:, 0] * u[1] - w[:, 1] * u[0]) / safe
-    hits = (np.abs(denom) >= 1e-15) & (t > 0.0) & (s >= 0.0) & (s <= 1.0)
-    arcs = graph.arc_disc >= 0
-    c, r = _arrays(graph.discs)
-    k = graph.arc_disc[arcs]
-    wc = origin - c[k]
-    b = wc @ u
-    term = b * b - (np.sum(wc * wc, axis=1) - r[k] ** 2)
-    root = np.sqrt(np.maximum(term, 0.0))
-    on_arc = np.zeros(len(k), dtype=bool)
-    for t_hit in (-b - root, -b + root):
-        hit = wc + t_hit[:, None] * u
-        angle = np.arctan2(hit[:, 1], hit[:, 0])
-        within = (angle - graph.arc_start[arcs]) % _TWO_PI <= graph.arc_sweep[arcs]
-        on_arc |= (term >= 0) & (t_hit > 0.0) & within
-    hits[arcs] = on_arc
-    result: BoolArray = hits
-    return result
-
-
-def detour_alternatives(
-    start_xy_m: Point,
-    goal_xy_m: Point,
-    discs: Sequence[Disc],
-    max_paths: int = 8,
-    max_forced: int = 5,
-) -> list[DetourPath]:
-    """Distinct start-goal routes outside every disc, shortest first (the first is the bound).
-
-    The `max_forced` discs nearest the start-goal segment are each forced to be passed on the left
-    or on the right (2**max_forced combinations); each combination's shortest path is a candidate.
-    Duplicates (`same_route`) are dropped; at most `max_paths` are returned.
-    """
-    if max_paths < 1:
-        raise ValueError("max_paths: must be >= 1")
-    start, goal = np.asarray(start_xy_m, dtype=float), np.asarray(goal_xy_m, dtype=float)
-    _check_endpoints(start, goal, discs)
-    graph = _build_graph(start, goal, discs)
-    every = np.ones(len(graph.weight), dtype=bool)
-    best_len, best_line = _solve(graph, every)
-    if math.isinf(best_len):
-        return []
-    found = [DetourPath(best_len, best_line)]
-    axis = goal - start
-    norm = float(np.hypot(*axis))
-    left = np.array([-axis[1], axis[0]]) / norm if norm > 0 else np.array([0.0, 1.0])
-    c, r = _arrays(discs)
-    gaps = _segments_gap(c, start, goal) - r
-    forced = [int(k) for k in np.argsort(gaps, kind="stable")[:max_forced]]
-    crossing = {
-        (k, side): _ray_crossings(graph, c[k], side * left) for k in forced for side in (-1, 1)
-    }
-    for sides in itertools.product((-1, 1), repeat=len(forced)):
-        # passing disc k on `side` means never crossing its ray towards the other side
-        allowed = every.copy()
-        for k, side in zip(forced, sides, strict=True):
-            allowed &= ~crossing[(k, -side)]
-        length, line = _solve(graph, allowed)
-        if math.isinf(length):
-            continue
-        candidate = DetourPath(length, line, tuple(zip(forced, sides, strict=True)))
-        if not any(same_route(candidate, p) for p in found):
-            found.append(candidate)
-    found.sort(key=lambda p: p.length_m)
-    return found[:max_paths]
-
-
-def _segments_gap(c: FloatArray, p: FloatArray, q: FloatArray) -> FloatArray:
-    """(K,) distances from the centres c (K, 2) to the segment p-q."""
-    d = q - p
-    dd = max(float(d @ d), 1e-300)
-    t = np.clip((c - p) @ d / dd, 0.0, 1.0)
-    result: FloatArray = np.linalg.norm(p + t[:, None] * d - c, axis=1)
-    return result
-
-
-def _resampled(polyline_m: FloatArray, count: int) -> FloatArray:
-    steps = np.linalg.norm(np.diff(polyline_m, axis=0), axis=1)
-    arc = np.concatenate([[0.0], np.cumsum(steps)])
-    at = np.linspace(0.0, arc[-1], count)
-    return np.column_stack([np.interp(at, arc, polyline_m[:, i]) for i in (0, 1)])
-
-
-def same_route(a: DetourPath, b: DetourPath, tolerance: float = 1e-3) -> bool:
-    """True when two routes have the same length and geometry (to `tolerance` x length)."""
-    scale = max(a.length_m, b.length_m)
-    if abs(a.length_m - b.length_m) > tolerance * scale:
-        return False
-    gap = np.linalg.norm(_resampled(a.polyline_m, 64) - _resampled(b.polyline_m, 64), axis=1)
-    return bool(gap.max() <= tolerance * scale)
 
 
 def polyline_length_m(polyline_m: FloatArray) -> float:

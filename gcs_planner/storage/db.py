@@ -1,111 +1,126 @@
-"""The SQLite database: one file in WAL mode, a short-lived connection per unit of work.
+"""The service's database through SQLAlchemy 2 Core: a SQLite file (WAL) or PostgreSQL by URL.
 
-Short-lived connections keep every thread (request threads, the progress pump, upload threads) on
-its own connection without sharing state; WAL lets readers proceed while a writer commits.
+`Database(target)` takes a SQLite file path or a database URL (`sqlite:///...`,
+`postgresql+psycopg://...`; a bare `postgresql://` uses psycopg 3). Each unit of work is one
+transaction (`connect()`): it commits when the block ends without an error, rolls back otherwise.
+SQLite gets a fresh connection per unit of work (no pool), so every thread has its own; WAL lets
+readers proceed while a writer commits. PostgreSQL uses a small connection pool.
 """
 
 from __future__ import annotations
 
-import sqlite3
 from collections.abc import Iterator
 from contextlib import contextmanager
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import Any
+
+import sqlalchemy as sa
+from sqlalchemy.engine import URL, Connection, Engine, make_url
+from sqlalchemy.exc import ArgumentError, SQLAlchemyError
+from sqlalchemy.pool import NullPool
 
 BUSY_TIMEOUT_S = 10.0
+POOL_SIZE = 5
+SUPPORTED_BACKENDS = ("sqlite", "postgresql")
 
-SCHEMA = """
-CREATE TABLE IF NOT EXISTS terrains (
-    id TEXT PRIMARY KEY,
-    created_at TEXT NOT NULL,
-    filename TEXT NOT NULL,
-    cell_size_m REAL,
-    rows INTEGER NOT NULL,
-    cols INTEGER NOT NULL,
-    cell_x_m REAL NOT NULL,
-    cell_y_m REAL NOT NULL,
-    min_m REAL NOT NULL,
-    max_m REAL NOT NULL,
-    data BLOB NOT NULL
-);
-CREATE TABLE IF NOT EXISTS plans (
-    seq INTEGER PRIMARY KEY AUTOINCREMENT,
-    id TEXT NOT NULL UNIQUE,
-    created_at TEXT NOT NULL,
-    updated_at TEXT NOT NULL,
-    status TEXT NOT NULL,
-    request_json TEXT NOT NULL,
-    progress_iteration INTEGER NOT NULL DEFAULT 0,
-    progress_of INTEGER NOT NULL DEFAULT 0,
-    progress_best_cost REAL,
-    cancel_requested INTEGER NOT NULL DEFAULT 0,
-    report_json TEXT,
-    error TEXT
-);
-CREATE INDEX IF NOT EXISTS plans_status ON plans(status);
-CREATE TABLE IF NOT EXISTS plan_artifacts (
-    plan_id TEXT NOT NULL REFERENCES plans(id) ON DELETE CASCADE,
-    name TEXT NOT NULL,
-    content BLOB NOT NULL,
-    PRIMARY KEY (plan_id, name)
-);
-CREATE TABLE IF NOT EXISTS uploads (
-    seq INTEGER PRIMARY KEY AUTOINCREMENT,
-    id TEXT NOT NULL UNIQUE,
-    plan_id TEXT NOT NULL REFERENCES plans(id) ON DELETE CASCADE,
-    vehicle TEXT NOT NULL,
-    created_at TEXT NOT NULL,
-    updated_at TEXT NOT NULL,
-    status TEXT NOT NULL,
-    ack_code INTEGER,
-    ack_name TEXT,
-    timed_out INTEGER NOT NULL DEFAULT 0,
-    error TEXT,
-    items_sent INTEGER,
-    readback_json TEXT
-);
-"""
+
+class DatabaseURLError(ValueError):
+    """A database URL that names no usable database (the message is safe to show)."""
 
 
 def utc_now_iso() -> str:
     return datetime.now(UTC).isoformat(timespec="milliseconds")
 
 
-class Database:
-    """The service's SQLite file. `create_schema()` once, then `connect()` per unit of work."""
+def database_url(target: Path | str) -> URL:
+    """The SQLAlchemy URL of a SQLite file path or of a database URL string."""
+    if isinstance(target, Path) or "://" not in target:
+        return URL.create("sqlite+pysqlite", database=str(Path(target)))
+    try:
+        url = make_url(target)
+    except ArgumentError:
+        raise DatabaseURLError("not a database URL (e.g. postgresql+psycopg://host/db)") from None
+    if url.get_backend_name() not in SUPPORTED_BACKENDS:
+        backend = url.get_backend_name()
+        raise DatabaseURLError(f"unsupported database {backend!r}: use sqlite or postgresql")
+    if url.get_backend_name() == "postgresql" and url.get_driver_name() != "psycopg":
+        url = url.set(drivername="postgresql+psycopg")  # psycopg 3 is the one driver shipped
+    return url
 
-    def __init__(self, path: Path) -> None:
-        self.path = path
+
+def _sqlite_pragmas(dbapi_connection: Any, _record: Any) -> None:
+    cursor = dbapi_connection.cursor()
+    cursor.execute("PRAGMA foreign_keys=ON")
+    cursor.execute("PRAGMA synchronous=NORMAL")
+    cursor.close()
+
+
+class Database:
+    """The service's database. `create_schema()` once (migrates to the newest schema), then
+    `connect()` per unit of work. `target` (a str) is what worker processes are handed."""
+
+    def __init__(self, target: Path | str) -> None:
+        self.url = database_url(target)
+        self.target = self.url.render_as_string(hide_password=False)
+        self.is_sqlite = self.url.get_backend_name() == "sqlite"
+        self.path: Path | None = Path(self.url.database or "") if self.is_sqlite else None
+        self._engine: Engine | None = None
+
+    def __repr__(self) -> str:
+        return f"Database({self.url.render_as_string(hide_password=True)!r})"
+
+    @property
+    def engine(self) -> Engine:
+        """Created on first use, so a `Database` costs nothing until it is queried."""
+        if self._engine is None:
+            self._engine = self._create_engine()
+        return self._engine
+
+    def _create_engine(self) -> Engine:
+        if self.is_sqlite:
+            engine = sa.create_engine(
+                self.url, poolclass=NullPool, connect_args={"timeout": BUSY_TIMEOUT_S}
+            )
+            sa.event.listen(engine, "connect", _sqlite_pragmas)
+            return engine
+        return sa.create_engine(
+            self.url, pool_size=POOL_SIZE, max_overflow=2 * POOL_SIZE, pool_pre_ping=True
+        )
 
     def create_schema(self) -> None:
-        """Create the folder, the tables and switch the file to WAL (a persistent setting)."""
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        with self.connect() as conn:
-            conn.execute("PRAGMA journal_mode=WAL")
-            conn.executescript(SCHEMA)
+        """Create the SQLite folder, switch the file to WAL (a persistent setting) and upgrade
+        the schema to the newest migration."""
+        from gcs_planner.storage.migrate import upgrade
+
+        if self.path is not None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            with self.engine.connect() as conn:
+                conn.exec_driver_sql("PRAGMA journal_mode=WAL")
+        upgrade(self)
 
     @contextmanager
-    def connect(self) -> Iterator[sqlite3.Connection]:
-        """A connection that commits when the block ends without an error, rolls back otherwise."""
-        conn = sqlite3.connect(self.path, timeout=BUSY_TIMEOUT_S)
-        try:
-            conn.row_factory = sqlite3.Row
-            conn.execute("PRAGMA foreign_keys=ON")
-            conn.execute("PRAGMA synchronous=NORMAL")
-            with conn:
-                yield conn
-        finally:
-            conn.close()
+    def connect(self) -> Iterator[Connection]:
+        """One transaction: commits when the block ends without an error, rolls back otherwise."""
+        with self.engine.begin() as conn:
+            yield conn
 
     def journal_mode(self) -> str:
-        with self.connect() as conn:
-            return str(conn.execute("PRAGMA journal_mode").fetchone()[0])
+        with self.engine.connect() as conn:
+            return str(conn.exec_driver_sql("PRAGMA journal_mode").scalar_one())
 
     def ping(self) -> bool:
-        """True when the file opens and answers a query (readiness)."""
+        """True when the database answers a query on the plans table (readiness)."""
+        from gcs_planner.storage.schema import plans
+
         try:
             with self.connect() as conn:
-                conn.execute("SELECT count(*) FROM plans").fetchone()
-        except sqlite3.Error:
+                conn.execute(sa.select(sa.func.count()).select_from(plans)).scalar_one()
+        except SQLAlchemyError:
             return False
         return True
+
+    def dispose(self) -> None:
+        """Close the pooled connections (PostgreSQL); the next query opens new ones."""
+        if self._engine is not None:
+            self._engine.dispose()

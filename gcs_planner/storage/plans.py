@@ -1,7 +1,8 @@
 """Plans and their artifacts (exports, plot) in SQLite, with the status transitions of a plan job.
 
-Statuses: `queued` -> `running` -> one of `feasible`, `infeasible`, `failed`, `cancelled`.
-Every transition is a guarded UPDATE, so a late progress message never reopens a finished plan.
+Statuses (`JobStatus`): `queued` -> `running` -> one of `feasible`, `infeasible`, `failed`,
+`cancelled`; a plan whose worker died goes back to `queued` once. Every transition is a guarded
+UPDATE, so a late progress message never reopens a finished plan.
 """
 
 from __future__ import annotations
@@ -12,16 +13,10 @@ import sqlite3
 from dataclasses import dataclass
 from typing import Any
 
+from gcs_planner.jobs.status import ACTIVE_STATUSES, JobStatus
+from gcs_planner.jobs.status import FINAL_STATUSES as FINAL_STATUSES  # re-exported for the API
 from gcs_planner.storage.db import Database, utc_now_iso
 
-QUEUED = "queued"
-RUNNING = "running"
-FEASIBLE = "feasible"
-INFEASIBLE = "infeasible"
-FAILED = "failed"
-CANCELLED = "cancelled"
-ACTIVE_STATUSES = (QUEUED, RUNNING)
-FINAL_STATUSES = (FEASIBLE, INFEASIBLE, FAILED, CANCELLED)
 INTERRUPTED_REASON = "interrupted: the server stopped while this plan was running"
 
 
@@ -30,7 +25,7 @@ class PlanRecord:
     id: str
     created_at: str
     updated_at: str
-    status: str
+    status: JobStatus
     request: dict[str, Any]
     progress_iteration: int
     progress_of: int
@@ -42,7 +37,7 @@ class PlanRecord:
 
     @property
     def finished(self) -> bool:
-        return self.status in FINAL_STATUSES
+        return self.status.finished
 
 
 def _finite_or_none(value: float | None) -> float | None:
@@ -70,7 +65,7 @@ class PlanRepository:
             conn.execute(
                 "INSERT INTO plans (id, created_at, updated_at, status, request_json)"
                 " VALUES (?, ?, ?, ?, ?)",
-                (plan_id, now, now, QUEUED, json.dumps(request)),
+                (plan_id, now, now, JobStatus.QUEUED, json.dumps(request)),
             )
 
     def get(self, plan_id: str) -> PlanRecord | None:
@@ -100,7 +95,18 @@ class PlanRepository:
         return int(row[0])
 
     def mark_running(self, plan_id: str) -> bool:
-        return self._update(plan_id, "status = ?", (RUNNING,), allowed=(QUEUED,))
+        return self._update(
+            plan_id, "status = ?", (JobStatus.RUNNING,), allowed=(JobStatus.QUEUED,)
+        )
+
+    def requeue(self, plan_id: str) -> bool:
+        """Put an active plan back in the queue with its progress reset (its worker died)."""
+        return self._update(
+            plan_id,
+            "status = ?, progress_iteration = 0, progress_of = 0, progress_best_cost = NULL",
+            (JobStatus.QUEUED,),
+            allowed=ACTIVE_STATUSES,
+        )
 
     def update_progress(
         self, plan_id: str, iteration: int, of: int, best_cost: float | None
@@ -112,7 +118,7 @@ class PlanRepository:
                 " progress_best_cost = ?, updated_at = ?"
                 " WHERE id = ? AND status IN (?, ?) AND progress_iteration <= ?",
                 (
-                    RUNNING,
+                    JobStatus.RUNNING,
                     iteration,
                     of,
                     _finite_or_none(best_cost),
@@ -127,13 +133,13 @@ class PlanRepository:
     def finish(
         self,
         plan_id: str,
-        status: str,
+        status: JobStatus,
         report: dict[str, Any] | None = None,
         error: str | None = None,
         artifacts: dict[str, bytes] | None = None,
     ) -> bool:
         """Move an active plan to a final status, storing its report and artifacts atomically."""
-        if status not in FINAL_STATUSES:
+        if not JobStatus(status).finished:
             raise ValueError(f"not a final status: {status}")
         report_json = json.dumps(json_safe(report), allow_nan=False) if report is not None else None
         with self.db.connect() as conn:
@@ -174,20 +180,24 @@ class PlanRepository:
         with self.db.connect() as conn:
             conn.execute(
                 "UPDATE plans SET status = ?, error = ?, updated_at = ? WHERE status = ?",
-                (FAILED, INTERRUPTED_REASON, now, RUNNING),
+                (JobStatus.FAILED, INTERRUPTED_REASON, now, JobStatus.RUNNING),
             )
             conn.execute(
                 "UPDATE plans SET status = ?, error = ?, updated_at = ?"
                 " WHERE status = ? AND cancel_requested = 1",
-                (CANCELLED, "cancelled before it started", now, QUEUED),
+                (JobStatus.CANCELLED, "cancelled before it started", now, JobStatus.QUEUED),
             )
             rows = conn.execute(
-                "SELECT * FROM plans WHERE status = ? ORDER BY seq", (QUEUED,)
+                "SELECT * FROM plans WHERE status = ? ORDER BY seq", (JobStatus.QUEUED,)
             ).fetchall()
         return [_record(row, ()) for row in rows]
 
     def _update(
-        self, plan_id: str, assignments: str, values: tuple[Any, ...], allowed: tuple[str, ...]
+        self,
+        plan_id: str,
+        assignments: str,
+        values: tuple[Any, ...],
+        allowed: tuple[JobStatus, ...],
     ) -> bool:
         marks = ", ".join("?" for _ in allowed)
         with self.db.connect() as conn:
@@ -204,7 +214,7 @@ def _record(row: sqlite3.Row, artifacts: tuple[str, ...]) -> PlanRecord:
         id=row["id"],
         created_at=row["created_at"],
         updated_at=row["updated_at"],
-        status=row["status"],
+        status=JobStatus(row["status"]),
         request=json.loads(row["request_json"]),
         progress_iteration=int(row["progress_iteration"]),
         progress_of=int(row["progress_of"]),

@@ -1,4 +1,5 @@
-"""Mission uploads to configured vehicles: `queued` -> `running` -> `verified` or `failed`."""
+"""Mission uploads to configured vehicles (`UploadStatus`): `queued` -> `running` -> `verified` or
+`failed`."""
 
 from __future__ import annotations
 
@@ -7,12 +8,9 @@ import sqlite3
 from dataclasses import dataclass
 from typing import Any
 
+from gcs_planner.jobs.status import UploadStatus
 from gcs_planner.storage.db import Database, utc_now_iso
 
-UPLOAD_QUEUED = "queued"
-UPLOAD_RUNNING = "running"
-UPLOAD_VERIFIED = "verified"
-UPLOAD_FAILED = "failed"
 UPLOAD_INTERRUPTED_REASON = "interrupted: the server stopped during the upload"
 
 
@@ -23,7 +21,7 @@ class UploadRecord:
     vehicle: str
     created_at: str
     updated_at: str
-    status: str
+    status: UploadStatus
     ack_code: int | None
     ack_name: str | None
     timed_out: bool
@@ -55,7 +53,7 @@ class UploadRepository:
             conn.execute(
                 "INSERT INTO uploads (id, plan_id, vehicle, created_at, updated_at, status)"
                 " VALUES (?, ?, ?, ?, ?, ?)",
-                (upload_id, plan_id, vehicle, now, now, UPLOAD_QUEUED),
+                (upload_id, plan_id, vehicle, now, now, UploadStatus.QUEUED),
             )
 
     def get(self, upload_id: str) -> UploadRecord | None:
@@ -67,12 +65,12 @@ class UploadRepository:
         with self.db.connect() as conn:
             changed = conn.execute(
                 "UPDATE uploads SET status = ?, updated_at = ? WHERE id = ? AND status = ?",
-                (UPLOAD_RUNNING, utc_now_iso(), upload_id, UPLOAD_QUEUED),
+                (UploadStatus.RUNNING, utc_now_iso(), upload_id, UploadStatus.QUEUED),
             ).rowcount
         return bool(changed)
 
     def finish(self, upload_id: str, outcome: UploadOutcome) -> None:
-        status = UPLOAD_VERIFIED if outcome.verified else UPLOAD_FAILED
+        status = UploadStatus.VERIFIED if outcome.verified else UploadStatus.FAILED
         with self.db.connect() as conn:
             conn.execute(
                 "UPDATE uploads SET status = ?, ack_code = ?, ack_name = ?, timed_out = ?,"
@@ -96,11 +94,11 @@ class UploadRepository:
             return conn.execute(
                 "UPDATE uploads SET status = ?, error = ?, updated_at = ? WHERE status IN (?, ?)",
                 (
-                    UPLOAD_FAILED,
+                    UploadStatus.FAILED,
                     UPLOAD_INTERRUPTED_REASON,
                     utc_now_iso(),
-                    UPLOAD_QUEUED,
-                    UPLOAD_RUNNING,
+                    UploadStatus.QUEUED,
+                    UploadStatus.RUNNING,
                 ),
             ).rowcount
 
@@ -112,7 +110,7 @@ def _record(row: sqlite3.Row) -> UploadRecord:
         vehicle=row["vehicle"],
         created_at=row["created_at"],
         updated_at=row["updated_at"],
-        status=row["status"],
+        status=UploadStatus(row["status"]),
         ack_code=row["ack_code"],
         ack_name=row["ack_name"],
         timed_out=bool(row["timed_out"]),

@@ -13,7 +13,9 @@ params[4]/[5] the latitude/longitude in degrees, params[6] the altitude), `autoC
 `AltitudeMode` (1 relative, 2 absolute, 4 terrain frame), `Altitude` and `AMSLAltAboveTerrain`.
 The reader trusts `frame` and `params`, not the display fields. ComplexItems (surveys, corridor
 scans) are refused with a clear error: they are not lists of mission items until QGroundControl
-expands them. `geoFence` and `rallyPoints` are kept as they were read.
+expands them. `geoFence` and `rallyPoints` are kept as they were read, after checking that
+they parse (`qgc_fence`: circles, polygons of >= 3 vertices, rally points whose altitude fits
+an int16); `PlanFile.fence()` and `PlanFile.rally()` give them as fence and rally lists.
 """
 
 from __future__ import annotations
@@ -25,7 +27,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from mission.formats.errors import PlanFormatError
+from mission.formats.item_checks import item_problem
+from mission.formats.qgc_fence import geofence_from_json, geofence_json, rally_from_json, rally_json
 from mission.formats.waypoints import format_float
+from mission.geofence import GeoFence, RallyPoint
 from mission.items import INT32_MAX, INT32_MIN, Command, Frame, MissionItem, deg_to_e7, e7_to_deg
 
 FIRMWARE_ARDUPILOT = 3  # MAV_AUTOPILOT_ARDUPILOTMEGA
@@ -45,6 +50,7 @@ _ALTITUDE_MODES: dict[int, int] = {
     Frame.GLOBAL_TERRAIN_ALT: ALTITUDE_MODE_TERRAIN_FRAME,
     Frame.GLOBAL_TERRAIN_ALT_INT: ALTITUDE_MODE_TERRAIN_FRAME,
 }
+_PARAM_INDEX = {"x": 4, "y": 5}  # where a .plan item holds the latitude and longitude
 
 
 def _empty_geofence() -> dict[str, Any]:
@@ -68,6 +74,14 @@ class PlanFile:
     geofence: dict[str, Any] = field(default_factory=_empty_geofence)
     rally_points: dict[str, Any] = field(default_factory=_empty_rally_points)
 
+    def fence(self) -> GeoFence:
+        """The `geoFence` section as a fence (PlanFormatError naming the JSON path)."""
+        return geofence_from_json(self.geofence)
+
+    def rally(self) -> list[RallyPoint]:
+        """The `rallyPoints` section as rally points (PlanFormatError naming the JSON path)."""
+        return rally_from_json(self.rally_points)
+
 
 def write_plan(
     items: Sequence[MissionItem],
@@ -76,14 +90,19 @@ def write_plan(
     vehicle_type: int = VEHICLE_QUADROTOR,
     cruise_speed_m_s: float = 15.0,
     hover_speed_m_s: float = 5.0,
+    geofence: GeoFence | None = None,
+    rally: Sequence[RallyPoint] = (),
 ) -> str:
-    """Write items (home first) as `.plan` JSON text, with empty geofence and rally points."""
+    """Write items (home first) as `.plan` JSON text, with the geofence and rally points
+    (empty sections without them)."""
     plan = PlanFile(
         items=list(items),
         firmware_type=firmware_type,
         vehicle_type=vehicle_type,
         cruise_speed_m_s=cruise_speed_m_s,
         hover_speed_m_s=hover_speed_m_s,
+        geofence=_empty_geofence() if geofence is None else geofence_json(geofence),
+        rally_points=rally_json(rally),
     )
     return dump_plan(plan)
 
@@ -138,7 +157,7 @@ def read_plan(text: str) -> PlanFile:
     items = [_home_item(mission.get("plannedHomePosition"))]
     for index, raw in enumerate(raw_items):
         items.append(_parse_item(raw, f"mission.items[{index}]", seq=index + 1))
-    return PlanFile(
+    plan = PlanFile(
         items=items,
         firmware_type=_optional_int(mission, "firmwareType", FIRMWARE_ARDUPILOT),
         vehicle_type=_optional_int(mission, "vehicleType", VEHICLE_QUADROTOR),
@@ -148,6 +167,9 @@ def read_plan(text: str) -> PlanFile:
         geofence=_object(top.get("geoFence", _empty_geofence()), "geoFence"),
         rally_points=_object(top.get("rallyPoints", _empty_rally_points()), "rallyPoints"),
     )
+    plan.fence()  # refuse sections QGroundControl or a vehicle would refuse
+    plan.rally()
+    return plan
 
 
 def _item_json(item: MissionItem, seq: int) -> dict[str, Any]:
@@ -179,6 +201,10 @@ def _home_item(raw: Any) -> MissionItem:
         raise PlanFormatError(where, "expected [latitude, longitude, AMSL altitude]")
     lat, lon, alt = (_number(value, f"{where}[{i}]") for i, value in enumerate(raw))
     x, y = _e7(lat, f"{where}[0]"), _e7(lon, f"{where}[1]")
+    if not -90.0 <= lat <= 90.0:
+        raise PlanFormatError(f"{where}[0]", f"latitude {lat} deg is outside -90..90")
+    if not -180.0 <= lon <= 180.0:
+        raise PlanFormatError(f"{where}[1]", f"longitude {lon} deg is outside -180..180")
     try:
         return MissionItem(seq=0, frame=Frame.GLOBAL, command=Command.NAV_WAYPOINT, x=x, y=y, z=alt)
     except ValueError as exc:
@@ -210,11 +236,17 @@ def _parse_item(raw: Any, where: str, seq: int) -> MissionItem:
     if not isinstance(auto_continue, bool):
         raise PlanFormatError(f"{where}.autoContinue", "expected true or false")
     try:
-        return _simple_item(entry, where, seq, values, auto_continue)
+        item = _simple_item(entry, where, seq, values, auto_continue)
     except ValueError as exc:  # a value MISSION_ITEM_INT cannot carry (float32 overflow)
         if isinstance(exc, PlanFormatError):
             raise
         raise PlanFormatError(where, str(exc)) from None
+    problem = item_problem(item.frame, item.command, item.x, item.y)
+    if problem is not None:
+        field, reason = problem
+        index = _PARAM_INDEX.get(field)
+        raise PlanFormatError(f"{where}.{field if index is None else f'params[{index}]'}", reason)
+    return item
 
 
 def _simple_item(

@@ -16,6 +16,8 @@ Reading is as strict as pymavlink on structure and as forgiving as the files in 
 - every row has exactly 12 fields; seq, current, frame, command and autocontinue are integers
   (`1.0` is refused, as pymavlink refuses it), the rest are decimal numbers (`0` is fine);
   params may be NaN, lat/lon/alt must be finite;
+- frame and command must be MAV_FRAME / MAV_CMD values, and a positioned command in a global
+  frame must have a latitude in -90..90 and a longitude in -180..180 (`item_checks`);
 - a command-0 row at seq 0 is a Mission Planner home row and reads as NAV_WAYPOINT (16);
 - seq numbers must strictly increase down the file (a repeated or decreasing seq means a
   spliced or corrupted file and is refused); gaps are allowed and, as pymavlink does, items are
@@ -34,6 +36,7 @@ from decimal import ROUND_HALF_EVEN, Decimal, InvalidOperation
 import numpy as np
 
 from mission.formats.errors import WaypointsFormatError
+from mission.formats.item_checks import item_problem
 from mission.items import (
     DEG_E7,
     INT32_MAX,
@@ -51,6 +54,7 @@ _INT_RE = re.compile(r"[+-]?\d+")
 _FLOAT_RE = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
 _NAN_WORDS = frozenset({"nan", "+nan", "-nan"})
 _INT_FIELDS = {0: ("seq", 0xFFFF), 1: ("current", 0xFF), 2: ("frame", 0xFF), 3: ("command", 0xFFFF)}
+_FIELD_NAMES = {"frame": "frame", "command": "command", "x": "latitude (x)", "y": "longitude (y)"}
 
 
 def read_waypoints(text: str) -> list[MissionItem]:
@@ -149,6 +153,8 @@ def _is_float32(number: float) -> bool:
 
 def parse_e7(token: str, line: int, name: str) -> int:
     """Degrees text -> degE7 integer, rounded half-even on the exact decimal (no float step)."""
+    if token.lower() in _NAN_WORDS:
+        raise WaypointsFormatError(line, f"{name} cannot be NaN")
     if not _FLOAT_RE.fullmatch(token):
         raise WaypointsFormatError(line, f"{name} {token!r} is not a decimal number")
     try:
@@ -166,11 +172,19 @@ def _parse_row(fields: list[str], line: int) -> MissionItem:
     ints = {name: _parse_int(fields[i], line, name, top) for i, (name, top) in _INT_FIELDS.items()}
     params = [_parse_float(fields[i], line, f"param{i - 3}", allow_nan=True) for i in range(4, 8)]
     try:
-        return _item(fields, line, ints, params)
+        item = _item(fields, line, ints, params)
     except ValueError as exc:  # a value MISSION_ITEM_INT cannot carry (float32 overflow)
         if isinstance(exc, WaypointsFormatError):
             raise
         raise WaypointsFormatError(line, str(exc)) from None
+    command = item.command
+    if item.seq == 0 and command == 0:
+        command = Command.NAV_WAYPOINT  # Mission Planner's home row, see read_waypoints
+    problem = item_problem(item.frame, command, item.x, item.y)
+    if problem is not None:
+        field, reason = problem
+        raise WaypointsFormatError(line, f"{_FIELD_NAMES[field]} {reason}")
+    return item
 
 
 def _item(fields: list[str], line: int, ints: dict[str, int], params: list[float]) -> MissionItem:

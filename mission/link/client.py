@@ -21,7 +21,7 @@ from mission.link.results import (
 )
 from mission.link.session import Clock, Session
 from mission.link.transport import Transport
-from mission.link.upload import upload_items
+from mission.link.upload import UploadProgress, upload_items
 
 log = logging.getLogger(__name__)
 
@@ -54,8 +54,10 @@ class MissionClient:
         items: Sequence[MissionItem],
         mission_type: int = MissionType.MISSION,
         verify: bool = True,
+        progress: UploadProgress | None = None,
     ) -> UploadResult:
         """Upload `items` (renumbered 0..n-1); with `verify`, read back and compare.
+        `progress(requested, total, resends)` follows the transfer (see `mission.link.upload`).
 
         An upload whose final ACK never came is always read back: it succeeds only if the
         vehicle holds exactly the items.
@@ -64,7 +66,9 @@ class MissionClient:
         `MissionVerifyError` (the read-back differs) - never returns an unaccepted upload.
         """
         started = self.session.clock()
-        sent, retries, acked = upload_items(self.session, items, mission_type, self.policy)
+        sent, retries, acked = upload_items(
+            self.session, items, mission_type, self.policy, progress
+        )
         if acked and not verify:
             return UploadResult(
                 items_sent=len(sent),

@@ -11,7 +11,7 @@ import math
 import struct
 from collections.abc import Sequence
 
-from mission.items import Frame, MissionItem
+from mission.items import Frame, MissionItem, command_name, frame_name
 
 # Frames that mean the same thing in their float and _INT forms.
 _FRAME_TWIN: dict[int, int] = {
@@ -41,8 +41,10 @@ def item_differences(sent: MissionItem, got: MissionItem) -> list[str]:
     """The fields (name: sent != got) in which two items differ after the wire."""
     diffs: list[str] = []
     if canonical_frame(sent.frame) != canonical_frame(got.frame):
-        diffs.append(f"frame {sent.frame} != {got.frame}")
-    for name in ("command", "autocontinue", "x", "y", "mission_type"):
+        diffs.append(f"frame {frame_name(sent.frame)} != {frame_name(got.frame)}")
+    if sent.command != got.command:
+        diffs.append(f"command {command_name(sent.command)} != {command_name(got.command)}")
+    for name in ("autocontinue", "x", "y", "mission_type"):
         a, b = getattr(sent, name), getattr(got, name)
         if a != b:
             diffs.append(f"{name} {a} != {b}")

@@ -1,12 +1,19 @@
 """The one module that imports pymavlink: a `Transport` over a pymavlink connection.
 
-Connection strings: `udpin:HOST:PORT` (port 0 picks a free one, see `local_address`),
-`udpout:HOST:PORT`, `tcp:HOST:PORT`, `tcpin:HOST:PORT`, serial `DEVICE,BAUD` (or `DEVICE`).
-MAVLink 2 always (`MAVLINK20=1` is set before pymavlink is imported).
+Connection strings: `udpin:HOST:PORT` (or `udp:`; port 0 picks a free one, see
+`local_address`), `udpout:HOST:PORT`, `tcp:HOST:PORT`, `tcpin:HOST:PORT`, serial
+`DEVICE,BAUD` (or `DEVICE`); see `mission.link.urls`. MAVLink 2 always (`MAVLINK20=1` is set
+before pymavlink is imported).
+
+A UDP listener owns its port: pymavlink binds `udpin:` with SO_REUSEADDR, which on Linux lets a
+second listener bind the same port and take part of the datagrams (two mock autopilots on one
+port, each seeing half a mission upload). The adapter rebinds that socket without it, so a
+port already taken is a `ConnectionFailedError` at open.
 """
 
 from __future__ import annotations
 
+import errno
 import os
 import select
 import socket
@@ -36,9 +43,14 @@ from mission.link.messages import (
 )
 from mission.link.transport import TransportClosedError
 from mission.link.urls import parse_url
+from mission.link.vehicle_codec import decode as decode_vehicle_message
+from mission.link.vehicle_codec import encode as encode_vehicle_message
 
 
 def _to_mavlink(mav: Any, msg: Message) -> Any:
+    vehicle_message = encode_vehicle_message(mav, msg)
+    if vehicle_message is not None:
+        return vehicle_message
     if isinstance(msg, Heartbeat):
         return mav.heartbeat_encode(
             msg.type, msg.autopilot, msg.base_mode, msg.custom_mode, msg.system_status
@@ -93,6 +105,9 @@ def from_mavlink(m: Any) -> Message | None:
     kind = m.get_type()
     src = {"src_system": m.get_srcSystem(), "src_component": m.get_srcComponent()}
     mission_type = getattr(m, "mission_type", 0)
+    vehicle_message = decode_vehicle_message(m, src)
+    if vehicle_message is not None:
+        return vehicle_message
     if kind == "HEARTBEAT":
         return Heartbeat(
             type=m.type, autopilot=m.autopilot, base_mode=m.base_mode,
@@ -127,6 +142,32 @@ def from_mavlink(m: Any) -> Message | None:
     return None
 
 
+def _own_the_port(conn: Any) -> None:
+    """Swap pymavlink's SO_REUSEADDR listening socket for one bound to the same address
+    without it (see the module docstring). Raises OSError (EADDRINUSE) when another program
+    holds the port."""
+    address = conn.port.getsockname()[:2]
+    conn.port.close()
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        sock.bind(address)
+    except OSError:
+        sock.close()
+        raise
+    sock.setblocking(False)
+    mavutil.set_close_on_exec(sock.fileno())
+    conn.port = sock
+    conn.fd = sock.fileno()
+
+
+def _reason(exc: Exception) -> str:
+    if isinstance(exc, OSError) and exc.errno == errno.EADDRINUSE:
+        return "the port is already in use by another program (a mock autopilot, MAVProxy?)"
+    if isinstance(exc, OSError) and exc.strerror:
+        return exc.strerror
+    return str(exc)
+
+
 class MavlinkTransport:
     """A `Transport` over one pymavlink connection (use from one thread at a time)."""
 
@@ -142,8 +183,10 @@ class MavlinkTransport:
             if baud is not None:
                 kwargs["baud"] = baud
             self._conn: Any = mavutil.mavlink_connection(device, **kwargs)
+            if device.startswith("udpin:"):
+                _own_the_port(self._conn)
         except (OSError, ValueError) as exc:
-            raise ConnectionFailedError(f"cannot open {url!r}: {exc}") from exc
+            raise ConnectionFailedError(f"cannot open {url!r}: {_reason(exc)}") from exc
 
     @property
     def system_id(self) -> int:

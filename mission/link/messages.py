@@ -144,8 +144,13 @@ class MissionSetCurrent(Targeted):
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class MissionCurrent(Message):
+    """`seq`; extensions: `total` (0 not supported, UINT16_MAX no mission), `mission_state`
+    (`MissionState`), `mission_mode` (0 unknown, 1 in mission mode, 2 suspended)."""
+
     seq: int
     total: int = 0
+    mission_state: int = 0
+    mission_mode: int = 0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -156,3 +161,102 @@ class MissionWritePartialList(Targeted):
 
 
 MISSION_REQUESTS = (MissionRequestInt, MissionRequest)
+
+
+# -- vehicle operations: telemetry and commands -------------------------------------------
+
+MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
+MAV_MODE_FLAG_SAFETY_ARMED = 128
+UINT16_MAX = 65535
+
+
+class MissionState(IntEnum):
+    """`MISSION_STATE`, the `mission_state` extension of `MISSION_CURRENT`."""
+
+    UNKNOWN = 0
+    NO_MISSION = 1
+    NOT_STARTED = 2
+    ACTIVE = 3
+    PAUSED = 4
+    COMPLETE = 5
+
+
+class MavResult(IntEnum):
+    """`MAV_RESULT`: the code a `COMMAND_ACK` carries."""
+
+    ACCEPTED = 0
+    TEMPORARILY_REJECTED = 1
+    DENIED = 2
+    UNSUPPORTED = 3
+    FAILED = 4
+    IN_PROGRESS = 5
+    CANCELLED = 6
+
+
+def mav_result_name(code: int) -> str:
+    """`MavResult` name of a code, or the bare number for codes outside the enum."""
+    try:
+        return MavResult(code).name
+    except ValueError:
+        return str(code)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class GlobalPositionInt(Message):
+    """`GLOBAL_POSITION_INT`: degE7, mm (AMSL and above home), cm/s (NED), cdeg (65535 unknown)."""
+
+    time_boot_ms: int = 0
+    lat: int = 0
+    lon: int = 0
+    alt: int = 0
+    relative_alt: int = 0
+    vx: int = 0
+    vy: int = 0
+    vz: int = 0
+    hdg: int = UINT16_MAX
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class MissionItemReached(Message):
+    seq: int
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SysStatus(Message):
+    """`SYS_STATUS`, the battery part: mV (UINT16_MAX unknown), percent (-1 unknown)."""
+
+    voltage_battery: int = UINT16_MAX
+    battery_remaining: int = -1
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class FenceStatus(Message):
+    """`FENCE_STATUS`: breach_type 0 none, 1 min altitude, 2 max altitude, 3 boundary."""
+
+    breach_status: int = 0
+    breach_count: int = 0
+    breach_type: int = 0
+    breach_time: int = 0  # ms since boot of the last breach
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class CommandLong(Targeted):
+    command: int
+    confirmation: int = 0
+    param1: float = 0.0
+    param2: float = 0.0
+    param3: float = 0.0
+    param4: float = 0.0
+    param5: float = 0.0
+    param6: float = 0.0
+    param7: float = 0.0
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class CommandAck(Targeted):
+    """`COMMAND_ACK`; `progress` is meaningful with IN_PROGRESS (0-100, 255 unknown)."""
+
+    command: int
+    result: int
+    progress: int = 0
+    result_param2: int = 0

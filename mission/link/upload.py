@@ -16,13 +16,15 @@
   the vehicle stays silent for `timeout_s`, the upload ends unacknowledged and only the read-back
   can tell whether the vehicle holds the mission.
 - The transfer fails after `stall_s` without progress.
+- `progress(requested, total, resends)`, when given, is called when the vehicle asks for a new
+  item, after every re-send and once more with `requested == total` when the vehicle ACCEPTED.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import logging
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from mission.items import MissionItem
@@ -43,6 +45,7 @@ log = logging.getLogger(__name__)
 
 _REPLIES = (MissionRequestInt, MissionRequest, MissionAck)
 SPECULATION_WINDOW = 3
+UploadProgress = Callable[[int, int, int], None]  # (items requested, total, re-sends so far)
 
 
 @dataclass(frozen=True, slots=True)
@@ -78,9 +81,15 @@ def numbered(items: Sequence[MissionItem], mission_type: int) -> list[MissionIte
 
 class _Upload:
     def __init__(
-        self, session: Session, items: list[MissionItem], mission_type: int, policy: RetryPolicy
+        self,
+        session: Session,
+        items: list[MissionItem],
+        mission_type: int,
+        policy: RetryPolicy,
+        progress: UploadProgress | None = None,
     ) -> None:
         self.session = session
+        self.progress = progress
         self.items = items
         self.mission_type = mission_type
         self.policy = policy
@@ -102,6 +111,10 @@ class _Upload:
             self.session.send(MissionItemInt(item=self.items[seq]))
         if seq == len(self.items) - 1:
             self.last_sends += 1
+
+    def report(self, requested: int) -> None:
+        if self.progress is not None:
+            self.progress(requested, len(self.items), self.retries)
 
     def send_count(self) -> None:
         self.session.send(MissionCount(count=len(self.items), mission_type=self.mission_type))
@@ -132,7 +145,10 @@ class _Upload:
                 last_progress = last_request = now
                 next_resend_at = now  # sends MISSION_COUNT just below
             if now >= next_resend_at:
+                resends = self.retries
                 next_resend_at = now + self._resend_pending()
+                if self.retries != resends:
+                    self.report(max(self.highest, 0))
             wait_until = min(next_resend_at, last_progress + policy.stall_s)
             msg = session.recv_reply(wait_until, _REPLIES)
             if msg is None:
@@ -140,6 +156,7 @@ class _Upload:
             last_heard = clock()
             if isinstance(msg, MissionAck):
                 if msg.mission_type == self.mission_type and self._finished_by(msg):
+                    self.report(count)
                     return self.retries
                 if self.inferred:
                     self.inferred = False
@@ -161,6 +178,7 @@ class _Upload:
                 self.highest = msg.seq
                 self.resends_of_seq = 0
                 last_progress = clock()
+                self.report(msg.seq)
             next_resend_at = clock() + policy.item_timeout_s
 
     def _should_restart(self, since_request_s: float) -> bool:
@@ -209,10 +227,14 @@ class _Upload:
 
 
 def upload_items(
-    session: Session, items: Sequence[MissionItem], mission_type: int, policy: RetryPolicy
+    session: Session,
+    items: Sequence[MissionItem],
+    mission_type: int,
+    policy: RetryPolicy,
+    progress: UploadProgress | None = None,
 ) -> tuple[list[MissionItem], int, bool]:
     """Upload `items` (renumbered from 0): (the items as sent, re-sends, ACCEPTED seen)."""
     wire_items = numbered(items, mission_type)
-    upload = _Upload(session, wire_items, mission_type, policy)
+    upload = _Upload(session, wire_items, mission_type, policy, progress)
     retries = upload.run()
     return wire_items, retries, upload.acked

@@ -16,13 +16,15 @@ from types import TracebackType
 
 from mission.items import MissionItem, MissionType
 from mission.link.mavlink_adapter import open_transport
-from mission.link.messages import AUTOPILOT_COMPONENT_ID, Heartbeat, MavType, Message, Targeted
+from mission.link.messages import AUTOPILOT_COMPONENT_ID, Heartbeat, Message, Targeted
 from mission.link.transport import Transport, TransportClosedError
 from mission.mock.faults import DelayLine, FaultConfig, seeded_models
 from mission.mock.profiles import profile_named
 from mission.mock.reject import parse_reject
 from mission.mock.server import MissionServer
 from mission.mock.state import load_state, save_state
+from mission.mock.track import TrackSample, TrackWriter
+from mission.mock.vehicle import MockVehicle
 
 log = logging.getLogger(__name__)
 
@@ -55,8 +57,16 @@ class MockAutopilot:
         reject: int | str | None = None,
         seed: int | None = None,
         transport: Transport | None = None,
+        speedup: float = 1.0,
+        cruise_m_s: float = 12.0,
+        track_path: str | Path | None = None,
     ) -> None:
-        """`transport` replaces the socket named by `listen` (e.g. one end of `memory_pair`)."""
+        """`transport` replaces the socket named by `listen` (e.g. one end of `memory_pair`).
+
+        The vehicle flies (`mission.mock.vehicle`) with simulated time `speedup` times faster
+        than the wall clock, at `cruise_m_s` until a `DO_CHANGE_SPEED`; `track_path` gets the
+        flown track as CSV (`mission.mock.track`).
+        """
         if not 1 <= system_id <= 255:
             raise ValueError(f"system_id must be 1..255, got {system_id}")
         if capacity < 0:
@@ -79,6 +89,12 @@ class MockAutopilot:
         )
         if self.state_path is not None:
             self.server.lists[MissionType.MISSION] = load_state(self.state_path)
+        self.vehicle = MockVehicle(
+            self.profile.name, self.profile.autopilot, self.server, home, time.monotonic(),
+            speedup=speedup, cruise_m_s=cruise_m_s, on_sample=self._write_track,
+        )  # fmt: skip
+        self.track_path = Path(track_path) if track_path is not None else None
+        self._track: TrackWriter | None = None
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -94,6 +110,8 @@ class MockAutopilot:
             raise RuntimeError("mock autopilot already started")
         if self._transport is None:
             self._transport = open_transport(self.listen, self.system_id, AUTOPILOT_COMPONENT_ID)
+        if self.track_path is not None:
+            self._track = TrackWriter(self.track_path)
         self._thread = threading.Thread(target=self._run, name="mock-autopilot", daemon=True)
         self._thread.start()
         return self
@@ -104,6 +122,9 @@ class MockAutopilot:
             self._thread.join(timeout_s)
         if self._transport is not None:
             self._transport.close()
+        if self._track is not None:
+            with self._lock:
+                self._track.close()
 
     def __enter__(self) -> MockAutopilot:
         return self.start()
@@ -136,7 +157,12 @@ class MockAutopilot:
         with self._lock:
             return list(self.server.lists[mission_type])
 
+    def _write_track(self, sample: TrackSample) -> None:
+        if self._track is not None:
+            self._track.write(sample)
+
     def _stored(self, mission_type: int, items: list[MissionItem]) -> None:
+        self.vehicle.mission_stored(mission_type, items)
         self.uploads_accepted += 1
         self.last_stored_s = time.monotonic()
         if self.state_path is not None and mission_type == MissionType.MISSION:
@@ -165,15 +191,19 @@ class MockAutopilot:
                     for msg in inbound.pop_due(now):
                         log.debug("%s rx %s", self.profile.name, msg)
                         queue_out(self.server.handle(msg, now), now)
+                        queue_out(self.vehicle.handle(msg, now), now)
                     queue_out(self.server.tick(now), now)
+                    queue_out(self.vehicle.tick(now), now)
                     if now >= next_heartbeat_s:
                         next_heartbeat_s = now + HEARTBEAT_PERIOD_S
-                        queue_out([self._heartbeat(), self.server.mission_current()], now)
+                        queue_out([self._heartbeat(), self.vehicle.mission_current()], now)
                     timer_s = self.server.next_timer_s()
+                    flight_s = self.vehicle.next_due_s()
                 for msg in outbound.pop_due(now):
                     log.debug("%s tx %s", self.profile.name, msg)
                     transport.send(msg)
-                timers = (next_heartbeat_s, timer_s, inbound.next_due_s(), outbound.next_due_s())
+                timers = (next_heartbeat_s, timer_s, flight_s, inbound.next_due_s(),
+                          outbound.next_due_s())  # fmt: skip
                 wake_s = min(t for t in timers if t is not None)
                 msg_in = transport.recv(min(max(wake_s - time.monotonic(), 0.0), _MAX_WAIT_S))
                 if msg_in is not None and self._greet(msg_in, peers):
@@ -204,4 +234,4 @@ class MockAutopilot:
         )
 
     def _heartbeat(self) -> Heartbeat:
-        return Heartbeat(type=MavType.QUADROTOR, autopilot=self.profile.autopilot, base_mode=0)
+        return self.vehicle.heartbeat()

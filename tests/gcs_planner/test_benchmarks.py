@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from gcs_planner.benchmarks.experiment import (
@@ -27,9 +28,15 @@ from gcs_planner.benchmarks.table2 import (
     iterations_to_within,
     run_variant,
 )
+from gcs_planner.benchmarks.terrain_suite import terrain_suite
 from gcs_planner.cli.main import main
 from gcs_planner.planning.errors import ScenarioError
+from gcs_planner.planning.feasibility import PathChecker
+from gcs_planner.planning.problem import PlanningProblem
+from gcs_planner.planning.route_legs import legs_violation_m
+from gcs_planner.planning.scenario import parse_scenario
 from gcs_planner.planning.seeding import problem_bound
+from gcs_planner.terrain_io import load_terrain
 
 REPO = Path(__file__).resolve().parents[2]
 CHRISTMAS = REPO / "bench" / "scenarios" / "christmas.json"
@@ -169,3 +176,51 @@ def test_bench_christmas_scenario_loads_from_shared() -> None:
 def test_missing_scenario_file_is_a_scenario_error(tmp_path: Path) -> None:
     with pytest.raises(ScenarioError, match="scenario"):
         load_bench_scenario(tmp_path / "absent.json")
+
+
+def _suite_problem(data: dict[str, Any]) -> PlanningProblem:
+    scenario = parse_scenario(json.loads(json.dumps(data)))  # what a scenario file would hold
+    return PlanningProblem.from_scenario(scenario, load_terrain(scenario.terrain, None))
+
+
+def test_terrain_suite_covers_the_issue_and_every_reference_flies() -> None:
+    suite = terrain_suite(0)
+    names = [item.name for item in suite]
+    assert len(set(names)) == len(names)
+    assert {item.kind for item in suite} == {
+        "canyon",
+        "plateau",
+        "lattice",
+        "kinks",
+        "map-edge",
+        "rolling",
+        "tiny",
+    }
+    for item in suite:
+        problem = _suite_problem(item.data)
+        bound = problem_bound(problem).length_m
+        if item.reference_m is None:  # the closed wall: no path inside the map
+            assert item.name == "threat-wall-closed" and math.isinf(bound)
+            continue
+        reference = item.reference_m
+        assert np.allclose(reference[0], problem.start_m) and np.allclose(
+            reference[-1], problem.goal_m
+        )
+        assert legs_violation_m(problem, reference).max() == 0.0, item.name
+        assert PathChecker(problem).check(reference).feasible, item.name
+        horizontal = float(np.hypot(*np.diff(reference[:, :2], axis=0).T).sum())
+        assert horizontal >= bound * (1.0 - 1e-9), item.name
+
+
+def test_terrain_suite_blocks_the_straight_line_where_terrain_is_the_obstacle() -> None:
+    for item in terrain_suite(3):
+        problem = _suite_problem(item.data)
+        straight = np.vstack([problem.start_m, problem.goal_m])
+        flies = legs_violation_m(problem, straight).max() == 0.0
+        assert flies == (item.kind == "tiny"), item.name
+
+
+def test_terrain_suite_is_drawn_from_its_seed() -> None:
+    first, again, other = terrain_suite(1), terrain_suite(1), terrain_suite(2)
+    assert [a.data == b.data for a, b in zip(first, again, strict=True)] == [True] * len(first)
+    assert any(a.data != b.data for a, b in zip(first, other, strict=True))

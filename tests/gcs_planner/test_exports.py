@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import subprocess
+import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -12,15 +14,16 @@ import numpy as np
 import pytest
 
 from gcs_planner.cli.errors import BadInputError
+from gcs_planner.cli.export_options import DEFAULT_MAX_ITEMS, add_export_arguments, write_exports
 from gcs_planner.exports import (
-    add_export_arguments,
+    ExportError,
     build_items,
     build_mission_for,
+    export_files,
     render_exports,
-    write_exports,
 )
 from gcs_planner.planning.feasibility import PathChecker
-from gcs_planner.planning.planner import PlanOptions, PlanResult, plan
+from gcs_planner.planning.planner import PlannerStatus, PlanOptions, PlanResult, plan
 from gcs_planner.planning.problem import PlanningProblem
 from gcs_planner.planning.scenario import Scenario, parse_scenario
 from gcs_planner.planning.synthetic import synthetic_terrain
@@ -78,7 +81,13 @@ def _flown(items: list[MissionItem], scenario: Scenario, terrain: Terrain) -> np
 def test_render_exports_texts(planned: tuple[Scenario, Terrain, PlanResult]) -> None:
     scenario, terrain, result = planned
     texts = render_exports(scenario, terrain, result, MissionOptions(speed_m_s=10.0))
-    assert set(texts) == {"mission.waypoints", "mission.plan", "path.geojson", "path.kml"}
+    assert set(texts) == {
+        "mission.waypoints",
+        "mission.plan",
+        "path.geojson",
+        "path.kml",
+        "fence.waypoints",  # no rally.waypoints: the scenario has no rally points
+    }
     items = read_waypoints(texts["mission.waypoints"])
     assert items == build_items(scenario, terrain, result, MissionOptions(speed_m_s=10.0))
     assert [it.command for it in items[:3]] == [16, 22, 178]
@@ -130,6 +139,7 @@ def test_px4_plan_and_terrain_fallback(planned: tuple[Scenario, Terrain, PlanRes
 def _args(tmp_path: Path, *extra: str) -> argparse.Namespace:
     parser = argparse.ArgumentParser()
     add_export_arguments(parser)
+    (tmp_path / "out").mkdir(exist_ok=True)
     return parser.parse_args(
         [
             "--waypoints",
@@ -176,10 +186,10 @@ def test_infeasible_plan_exports_nothing(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
     scenario, terrain, result = planned
-    infeasible = dataclasses.replace(result, feasible=False)
+    infeasible = dataclasses.replace(result, status=PlannerStatus.INFEASIBLE)
     assert write_exports(_args(tmp_path), scenario, terrain, infeasible) == []
     assert "no feasible path" in capsys.readouterr().err
-    assert list(tmp_path.iterdir()) == []
+    assert list(tmp_path.rglob("*.*")) == []
     with pytest.raises(ValueError, match="not feasible"):
         render_exports(scenario, terrain, infeasible, MissionOptions())
 
@@ -194,7 +204,7 @@ def test_px4_terrain_is_bad_input(
     args = _args(tmp_path, "--tolerance-m", "0")
     with pytest.raises(BadInputError, match="--tolerance-m"):
         write_exports(args, scenario, terrain, result)
-    assert not any(tmp_path.iterdir())
+    assert list(tmp_path.rglob("*.*")) == []
 
 
 def test_too_many_items_is_bad_input(
@@ -204,3 +214,38 @@ def test_too_many_items_is_bad_input(
     args = _args(tmp_path, "--tolerance-m", "0.01", "--max-items", "5")
     with pytest.raises(BadInputError, match="max_items"):
         write_exports(args, scenario, terrain, result)
+
+
+def test_export_files_is_a_core_function_with_its_own_error(
+    planned: tuple[Scenario, Terrain, PlanResult], tmp_path: Path
+) -> None:
+    scenario, terrain, result = planned
+    options = MissionOptions()
+    target = tmp_path / "m.waypoints"
+    assert export_files(scenario, terrain, result, options, {"mission.waypoints": target}) == [
+        target
+    ]
+    assert read_waypoints(target.read_text()) == build_items(scenario, terrain, result, options)
+    missing = {"path.kml": tmp_path / "no-such-folder" / "p.kml"}
+    with pytest.raises(ExportError, match="cannot write"):
+        export_files(scenario, terrain, result, options, missing)
+    infeasible = dataclasses.replace(result, status=PlannerStatus.INFEASIBLE)
+    with pytest.raises(ExportError, match="not feasible"):
+        export_files(scenario, terrain, infeasible, options, {"path.kml": tmp_path / "p.kml"})
+    with pytest.raises(ExportError, match="unknown exports"):
+        export_files(scenario, terrain, result, options, {"mission.csv": tmp_path / "m.csv"})
+
+
+def test_exports_do_not_depend_on_the_cli() -> None:
+    code = (
+        "import sys, gcs_planner.exports\n"
+        "print(sorted(m for m in sys.modules if m.startswith('gcs_planner.cli')))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "[]"
+
+
+def test_the_cli_default_item_cap_is_the_mission_packages() -> None:
+    from mission.options import DEFAULT_MAX_ITEMS as MISSION_DEFAULT
+
+    assert DEFAULT_MAX_ITEMS == MISSION_DEFAULT

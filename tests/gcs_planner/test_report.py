@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -49,7 +50,12 @@ def test_report_fields(result: PlanResult) -> None:
         "altitude",
         "smoothness",
         "violation",
+        "optimiser_violation",
     }
+    assert (report["cost"]["violation"] == 0.0) is report["feasible"]
+    assert report["retried"] is result.retried
+    assert [a["nodes"] for a in report["attempts"]] == [a.nodes for a in result.attempts]
+    assert report["attempts"][-1]["retry_reason"] == ""
     assert report["cost"]["total"] == pytest.approx(result.cost.total if result.cost else 0.0)
     assert len(report["nodes_local"]) == 4 and all(len(p) == 3 for p in report["nodes_local"])
     assert len(report["path_local"]) == result.path_local.shape[0]
@@ -78,3 +84,22 @@ def test_plot_of_several_results_including_an_invalid_one(result: PlanResult) ->
     buffer = io.BytesIO()
     plot_plan(blocked_problem(), {"ipso": result, "pso": invalid}, buffer)
     assert buffer.getvalue()[:4] == b"\x89PNG" and len(buffer.getvalue()) > 10_000
+
+
+def test_a_retry_is_in_the_report() -> None:
+    from gcs_planner.planning.result import PlanAttempt
+
+    base = plan(blocked_problem(), PlanOptions(particles=10, iterations=2, nodes=2, seed=1))
+    attempts = [
+        PlanAttempt(nodes=2, cost=735_679.0, feasible=False, violation_m=3.5, retry_reason="why"),
+        PlanAttempt(nodes=4, cost=364_327.0, feasible=False, violation_m=1.0),
+    ]
+    report = build_report(dataclasses.replace(base, attempts=attempts))
+    assert report["retried"] is True
+    assert report["attempts"][0] == {
+        "nodes": 2,
+        "cost": 735_679.0,
+        "feasible": False,
+        "violation_m": 3.5,
+        "retry_reason": "why",
+    }

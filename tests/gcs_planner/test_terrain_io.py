@@ -4,6 +4,7 @@ synthetic, inline and stored terrain, scenario files; every failure names the fi
 from __future__ import annotations
 
 import json
+import pickle
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +19,7 @@ from gcs_planner.planning.problem import ScenarioLimits
 from gcs_planner.planning.scenario import FileTerrain, StoredTerrain, parse_scenario
 from gcs_planner.planning.terrain import Terrain
 from gcs_planner.terrain_io import (
+    GridTooLargeError,
     jacksboro_terrain,
     load_scenario_file,
     load_terrain,
@@ -238,3 +240,103 @@ def test_geographic_geotiff_cells_become_metres(tmp_path: Path) -> None:
     assert terrain.cell_x_m == pytest.approx(step_deg * east)
     assert terrain.cell_y_m == pytest.approx(step_deg * north)
     assert 70.0 < terrain.cell_x_m < 80.0 and 90.0 < terrain.cell_y_m < 95.0
+
+
+def _tiled_tiff(side: int, tile: int = 256) -> bytes:
+    """A zlib-tiled float32 GeoTIFF of side x side zeros: a few kB per million cells."""
+    import io
+
+    zeros = np.zeros((tile, tile), dtype=np.float32)
+    tiles = (zeros for _ in range((-(-side // tile)) ** 2))
+    buffer = io.BytesIO()
+    tifffile.imwrite(
+        buffer,
+        tiles,
+        shape=(side, side),
+        dtype=np.float32,
+        tile=(tile, tile),
+        compression="zlib",
+        extratags=[(33550, "d", 3, (5.0, 5.0, 0.0), False)],
+    )
+    return buffer.getvalue()
+
+
+def _npy_header(shape: tuple[int, int]) -> bytes:
+    """Only the header of a float64 .npy file: decoding it would fail, reading the shape not."""
+    import io
+
+    buffer = io.BytesIO()
+    header = {"descr": "<f8", "fortran_order": False, "shape": shape}
+    np.lib.format.write_array_header_1_0(buffer, header)
+    return buffer.getvalue()
+
+
+@pytest.mark.parametrize(
+    ("filename", "data", "cells"),
+    [
+        ("bomb.tif", _tiled_tiff(2000), 4_000_000),
+        ("bomb.npy", _npy_header((3000, 4000)), 12_000_000),
+        ("N36W084.hgt", bytes(2 * 1201 * 1201), 1201 * 1201),
+        ("bomb.asc", b"ncols 5000\nnrows 4000\ncellsize 5\n1 2 3\n", 20_000_000),
+    ],
+)
+def test_a_grid_over_the_cell_limit_is_refused_from_its_header(
+    filename: str, data: bytes, cells: int
+) -> None:
+    """The shape comes from the header; nothing is decoded (the .npy and .asc have no data)."""
+    with pytest.raises(GridTooLargeError) as caught:
+        read_terrain_bytes(data, filename, 5.0, max_cells=1_000_000)
+    assert (caught.value.cells, caught.value.max_cells) == (cells, 1_000_000)
+    assert caught.value.field == "terrain.file" and "over the limit of 1000000" in str(caught.value)
+    again = pickle.loads(pickle.dumps(caught.value))  # it crosses a process boundary
+    assert isinstance(again, GridTooLargeError) and again.cells == cells
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    shape=st.tuples(st.integers(2, 12), st.integers(2, 12)),
+    max_cells=st.integers(4, 144),
+    suffix=st.sampled_from([".npy", ".tif", ".asc"]),
+)
+def test_the_cell_limit_refuses_exactly_the_grids_over_it(
+    shape: tuple[int, int], max_cells: int, suffix: str
+) -> None:
+    import io
+
+    grid = np.arange(shape[0] * shape[1], dtype=np.float64).reshape(shape)
+    buffer = io.BytesIO()
+    if suffix == ".npy":
+        np.save(buffer, grid)
+    elif suffix == ".tif":
+        tifffile.imwrite(buffer, grid.astype(np.float32))
+    else:
+        rows = "\n".join(" ".join(str(v) for v in row) for row in grid)
+        buffer.write(f"ncols {shape[1]}\nnrows {shape[0]}\ncellsize 2\n{rows}\n".encode())
+    data = buffer.getvalue()
+    if shape[0] * shape[1] > max_cells:
+        with pytest.raises(GridTooLargeError):
+            read_terrain_bytes(data, f"dem{suffix}", 2.0, max_cells=max_cells)
+    else:
+        terrain = read_terrain_bytes(data, f"dem{suffix}", 2.0, max_cells=max_cells)
+        assert np.array_equal(terrain.elevation_m, grid)
+
+
+def test_file_cell_sizes_and_elevations_must_be_physical(tmp_path: Path) -> None:
+    _write_geotiff(tmp_path / "tiny.tif", GRID, (1e-300, 1e-300))
+    with pytest.raises(ScenarioError, match=r"cell size 1e-300 m is outside \[0.01, 100000.0\]"):
+        load_terrain(FileTerrain(file="tiny.tif"), tmp_path)
+    grid = GRID.copy()
+    grid[1, 2] = 1e30
+    np.save(tmp_path / "high.npy", grid)
+    with pytest.raises(ScenarioError, match="1 cells are outside") as caught:
+        load_terrain(FileTerrain(file="high.npy", cell_size_m=5.0), tmp_path)
+    assert "row 1, col 2" in caught.value.reason
+
+
+def test_a_decoder_failure_shows_no_internal_text() -> None:
+    for filename, data in (("dem.tif", b"II*\x00garbage"), ("dem.npy", b"\x93NUMPY\x01\x00zz")):
+        with pytest.raises(ScenarioError) as caught:
+            read_terrain_bytes(data, filename, 1.0)
+        reason = caught.value.reason
+        assert "Error" not in reason and "Traceback" not in reason and "b'" not in reason
+        assert filename.split(".")[1] in reason

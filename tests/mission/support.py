@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 from hypothesis import strategies as st
 
-from mission.items import INT32_MAX, INT32_MIN, MissionItem, renumber
+from mission.items import INT32_MAX, INT32_MIN, MissionItem, has_position, renumber
+from mission.mavlink_names import COMMAND_NAMES, FRAME_NAMES
 
 TESTDATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "testdata"
 MISSIONS = TESTDATA / "ardupilot-missions"
@@ -55,20 +56,29 @@ param_floats = st.floats(allow_nan=True, allow_infinity=False, width=32)
 int32s = st.integers(min_value=INT32_MIN, max_value=INT32_MAX)
 
 
+known_frames = st.sampled_from(sorted(FRAME_NAMES))
+known_commands = st.sampled_from(sorted(COMMAND_NAMES))
+lat_e7s = st.integers(min_value=-900_000_000, max_value=900_000_000)
+lon_e7s = st.integers(min_value=-1_800_000_000, max_value=1_800_000_000)
+
+
 @st.composite
 def mission_items(draw: st.DrawFn, with_current: bool = True) -> MissionItem:
+    """Items a file may hold: MAVLink frames and commands, positions on the globe."""
+    frame, command = draw(known_frames), draw(known_commands)
+    positioned = has_position(frame, command)
     return MissionItem(
         seq=0,
-        frame=draw(st.integers(0, 255)),
-        command=draw(st.integers(1, 65535)),
+        frame=frame,
+        command=command,
         current=draw(st.integers(0, 1)) if with_current else 0,
         autocontinue=draw(st.integers(0, 1)),
         param1=draw(param_floats),
         param2=draw(param_floats),
         param3=draw(param_floats),
         param4=draw(param_floats),
-        x=draw(int32s),
-        y=draw(int32s),
+        x=draw(lat_e7s if positioned else int32s),
+        y=draw(lon_e7s if positioned else int32s),
         z=draw(finite_floats),
     )
 

@@ -6,6 +6,8 @@ frame), independently of the builder's own bookkeeping, and judged by the synthe
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
@@ -131,6 +133,49 @@ def test_checker_forces_refinement_around_a_threat() -> None:
     assert len(mission.path_indices) > 3
     loose = build_mission(path, *ORIGIN, world.ground, None, MissionOptions(tolerance_m=2000.0))
     assert loose.path_indices == (0, 180)
+
+
+def test_the_planner_checker_catches_a_knife_ridge_between_leg_samples() -> None:
+    """A leg that skips the crest of a one-cell knife ridge (bilinear 30 m cells) dips under
+    the band right on the crest, between any half-cell samples of it: the planner's exact
+    checker makes the builder keep a waypoint there."""
+    from gcs_planner.planning.feasibility import PathChecker
+    from gcs_planner.planning.problem import PlanningProblem
+    from gcs_planner.planning.scenario import parse_scenario
+    from gcs_planner.terrain_io import load_terrain
+
+    grid = np.zeros((5, 5))
+    grid[:, 2] = 100.0  # the crest along x = 60 m
+    data = {
+        "version": 1,
+        "name": "knife",
+        "origin": {"lat_deg": ORIGIN[0], "lon_deg": ORIGIN[1]},
+        "terrain": {"grid_m": grid.tolist(), "cell_size_m": 30.0},
+        "start": {"x_m": 0.0, "y_m": 10.0, "agl_m": 125.0},
+        "goal": {"x_m": 110.0, "y_m": 100.0, "agl_m": 125.0},
+        "uav": {"diameter_m": 1.0, "danger_margin_m": 1.0, "min_agl_m": 30.0, "max_agl_m": 200.0},
+    }
+    scenario = parse_scenario(data)
+    problem = PlanningProblem.from_scenario(scenario, load_terrain(scenario.terrain, None))
+    terrain, checker = problem.terrain, PathChecker(problem)
+    t = np.union1d(np.linspace(0.0, 1.0, 11), [60.0 / 110.0])  # a path point on the crest
+    xy = np.array([0.0, 10.0]) + t[:, None] * np.array([110.0, 90.0])
+    ground = terrain.height_at(xy[:, 0], xy[:, 1])
+    path = np.column_stack([xy, np.maximum(125.0, ground + 35.0)])
+    assert checker.check(path).feasible
+    mission = build_mission(
+        path,
+        *ORIGIN,
+        terrain.height_at,
+        lambda points: checker.check(points).feasible,
+        MissionOptions(alt_frame="amsl", tolerance_m=20.0),
+    )
+    flown = mission.flown_local
+    assert len(flown) >= 3  # a straight start-goal leg is within tolerance but 25 m AGL
+    ends = np.linspace(0.0, 1.0, 20_001)[:, None]
+    dense = np.concatenate([a + ends * (b - a) for a, b in itertools.pairwise(flown)])
+    agl = dense[:, 2] - terrain.height_at(dense[:, 0], dense[:, 1])
+    assert agl.min() >= problem.min_agl_m - 1e-3
 
 
 def test_tolerance_is_kept_in_every_frame() -> None:

@@ -118,7 +118,7 @@ def test_px4_refusals() -> None:
     with pytest.raises(MissionRuleError) as exc:
         PX4.check_items(items)
     assert any("DO_CHANGE_SPEED" in p for p in exc.value.problems)
-    assert any("NAV command 20" in p for p in exc.value.problems)
+    assert any("NAV_RETURN_TO_LAUNCH in frame MISSION" in p for p in exc.value.problems)
     ARDUPILOT.check_items(items)
 
 

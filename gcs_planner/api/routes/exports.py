@@ -26,6 +26,10 @@ EXPORTS = (
     Export("path.geojson", "application/geo+json", ".geojson", "the path as GeoJSON"),
     Export("path.kml", "application/vnd.google-earth.kml+xml", ".kml", "the path as KML"),
     Export("plot.png", "image/png", ".png", "plot of terrain, threats and path"),
+    Export(
+        "fence.waypoints", "text/plain; charset=utf-8", "-fence.waypoints", "QGC WPL 110 geofence"
+    ),
+    Export("rally.waypoints", "text/plain; charset=utf-8", "-rally.waypoints", "QGC WPL 110 rally"),
 )
 
 

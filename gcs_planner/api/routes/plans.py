@@ -1,18 +1,16 @@
-"""Plans: create (queued for the worker pool), list, read, cancel, and follow over SSE."""
+"""Plans: create (checked, then queued for the worker pool), list, read, cancel, and follow over
+SSE (events carry ids; a client that reconnects with `Last-Event-ID` gets what it missed)."""
 
 from __future__ import annotations
 
 import asyncio
-import uuid
 from collections.abc import AsyncIterator
-from typing import Annotated
+from typing import Annotated, Any
 
-from fastapi import APIRouter, HTTPException, Query, status
+from fastapi import APIRouter, Header, Query, status
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 
 from gcs_planner.api.deps import PlanDep, ServiceDep, WriteAccess
-from gcs_planner.api.errors import FieldError
-from gcs_planner.api.limits import plan_request_errors
 from gcs_planner.api.models import (
     ErrorMessage,
     PlanCreate,
@@ -23,11 +21,17 @@ from gcs_planner.api.models import (
     PlanSummary,
     Progress,
 )
+from gcs_planner.jobs.events import record_event
+from gcs_planner.jobs.status import JobStatus
 from gcs_planner.storage.plans import FINAL_STATUSES, PlanRecord
 
 router = APIRouter(prefix="/v1/plans", tags=["plans"])
 EVENT_RECHECK_S = 1.0
 _NOT_FOUND: dict[int | str, dict[str, object]] = {404: {"model": ErrorMessage}}
+_REFUSED: dict[int | str, dict[str, object]] = {
+    401: {"model": ErrorMessage},
+    413: {"model": ErrorMessage, "description": "the body is over the JSON body limit"},
+}
 
 
 def summary(record: PlanRecord) -> PlanSummary:
@@ -35,7 +39,7 @@ def summary(record: PlanRecord) -> PlanSummary:
     return PlanSummary(
         id=record.id,
         name=str(scenario.get("name", "")) if isinstance(scenario, dict) else "",
-        status=record.status,  # type: ignore[arg-type]  # the DB holds only PlanStatus values
+        status=record.status,
         created_at=record.created_at,
         updated_at=record.updated_at,
         progress=Progress(
@@ -61,27 +65,15 @@ def public(record: PlanRecord) -> PlanPublic:
     status_code=status.HTTP_202_ACCEPTED,
     response_model=PlanCreated,
     responses={
-        401: {"model": ErrorMessage},
+        **_REFUSED,
         429: {"model": ErrorMessage, "description": "max_concurrent_jobs plans are active"},
+        503: {"model": ErrorMessage, "description": "the scenario checker is busy: retry"},
     },
     dependencies=[WriteAccess],
 )
 def create_plan(body: PlanCreate, service: ServiceDep) -> PlanCreated:
-    errors = plan_request_errors(body, service.settings, service.terrains)
-    if errors:
-        raise FieldError(errors)
-    limit = service.settings.max_concurrent_jobs
-    with service.submit_lock:
-        if service.plans.count_active() >= limit:
-            raise HTTPException(
-                status.HTTP_429_TOO_MANY_REQUESTS,
-                f"{limit} plans are queued or running, the limit max_concurrent_jobs={limit}",
-            )
-        plan_id = uuid.uuid4().hex
-        request = body.model_dump(mode="json")
-        service.plans.create(plan_id, request)
-        service.submit(plan_id, request)
-    return PlanCreated(id=plan_id, status="queued")
+    """Queue a plan once it passes the checks `gcs-planner plan` makes (422 naming the field)."""
+    return PlanCreated(id=service.admit_plan(body), status=JobStatus.QUEUED)
 
 
 @router.get("", response_model=PlanPage)
@@ -112,36 +104,23 @@ def get_plan(record: PlanDep) -> PlanPublic:
 )
 def cancel_plan(record: PlanDep, service: ServiceDep) -> PlanCreated:
     """Cancel a queued or running plan; it ends as `cancelled` (a running one within moments)."""
-    if record.finished:
-        message = f"plan {record.id} is already {record.status}"
-        raise HTTPException(status.HTTP_409_CONFLICT, message)
-    if not service.pool.cancel(record.id):
-        service.plans.request_cancel(record.id)
-        service.plans.finish(record.id, "cancelled", error="cancelled by request")
-    current = service.plans.get(record.id)
-    state = current.status if current is not None else record.status
-    return PlanCreated(id=record.id, status=state)  # type: ignore[arg-type]
+    return PlanCreated(id=record.id, status=service.cancel_plan(record))
 
 
-def _event(data: PlanEvent) -> ServerSentEvent:
-    return ServerSentEvent(data=data, event="done" if data.status in FINAL_STATUSES else "progress")
-
-
-def _record_event(record: PlanRecord) -> PlanEvent:
-    return PlanEvent(
-        status=record.status,  # type: ignore[arg-type]
-        iteration=record.progress_iteration,
-        of=record.progress_of,
-        best_cost=record.progress_best_cost,
-        error=record.error,
-    )
+def _event(data: dict[str, Any], event_id: str) -> ServerSentEvent:
+    event = PlanEvent.model_validate(data)
+    name = "done" if event.status in FINAL_STATUSES else "progress"
+    return ServerSentEvent(data=event, event=name, id=event_id)
 
 
 @router.get(
     "/{plan_id}/events",
     response_class=EventSourceResponse,
     responses={
-        200: {"description": "`progress` events, then one `done` event with the final status"},
+        200: {
+            "description": "`progress` events, then one `done` event with the final status; "
+            "each has an `id:`"
+        },
         404: {
             "description": "no such plan",
             "content": {
@@ -150,28 +129,45 @@ def _record_event(record: PlanRecord) -> PlanEvent:
         },
     },
 )
-async def plan_events(record: PlanDep, service: ServiceDep) -> AsyncIterator[ServerSentEvent]:
-    """Server-sent events: the current state, each progress step, and the final status."""
-    subscription = service.hub.subscribe(record.id)
+async def plan_events(
+    record: PlanDep,
+    service: ServiceDep,
+    last_event_id: Annotated[
+        str | None,
+        Header(
+            alias="Last-Event-ID",
+            max_length=64,
+            description="the id of the last event received: resume after it",
+        ),
+    ] = None,
+) -> AsyncIterator[ServerSentEvent]:
+    """Server-sent events: the current state (or, when resuming, the events missed), each
+    progress step, and the final status, which every stream ends with."""
+    subscription = service.hub.subscribe(record.id, last_event_id)
     try:
         current = await asyncio.to_thread(service.plans.get, record.id)
         if current is None:
             return
-        yield _event(_record_event(current))
-        while not current.finished:
+        if not subscription.resumed:
+            yield _event(record_event(current), subscription.snapshot_id)
+            if current.finished:
+                return
+        elif current.finished and subscription.queue.empty():  # it saw everything but the end
+            yield _event(record_event(current), subscription.snapshot_id)
+            return
+        while True:
             message = await subscription.next_event(EVENT_RECHECK_S)
             if message is not None:
-                event = PlanEvent.model_validate(message)
-                yield _event(event)
-                if event.status in FINAL_STATUSES:
+                event = _event(message, str(message["id"]))
+                yield event
+                if message["status"] in FINAL_STATUSES:
                     return
                 continue
             latest = await asyncio.to_thread(service.plans.get, record.id)
             if latest is None:
                 return
             if latest.finished:  # the final event was published before we subscribed
-                yield _event(_record_event(latest))
+                yield _event(record_event(latest), subscription.snapshot_id)
                 return
-            current = latest
     finally:
         service.hub.unsubscribe(subscription)

@@ -27,7 +27,7 @@ def scenario(terrain: dict[str, Any] | None = None, threats: int = 0) -> dict[st
         "version": 1,
         "name": "api-test",
         "origin": {"lat_deg": 47.0, "lon_deg": 8.0},
-        "terrain": terrain or {"synthetic": GENTLE_HILLS},
+        "terrain": terrain or {"synthetic": dict(GENTLE_HILLS)},
         "start": {"x_m": 50.0, "y_m": 50.0, "agl_m": 30.0},
         "goal": {"x_m": 900.0, "y_m": 900.0, "agl_m": 30.0},
         "threats": [

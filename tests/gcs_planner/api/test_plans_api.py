@@ -26,7 +26,14 @@ from tests.gcs_planner.api.support import (
 
 TOKEN = "s3cret"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
-EXPORTS = ["mission.plan", "mission.waypoints", "path.geojson", "path.kml", "plot.png"]
+EXPORTS = [
+    "fence.waypoints",  # no rally.waypoints: the scenario has no rally points
+    "mission.plan",
+    "mission.waypoints",
+    "path.geojson",
+    "path.kml",
+    "plot.png",
+]
 
 
 @pytest.fixture(scope="module")

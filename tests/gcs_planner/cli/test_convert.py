@@ -107,6 +107,55 @@ def test_autopilot_rules_are_reported_as_warnings(
     [source] = [p for p in mission_files() if "copter_terrain" in p.name]  # frame 10 items
     assert main(["convert", str(source), str(tmp_path / "a.plan"), "--autopilot", "px4"]) == 0
     err = capsys.readouterr().err
-    assert "warning: px4 would refuse this mission" in err and "frame 10" in err
+    assert "warning: px4 would refuse this mission" in err
+    assert "frame GLOBAL_TERRAIN_ALT (terrain)" in err  # named, not "frame 10"
     assert main(["convert", str(source), str(tmp_path / "b.plan"), "--autopilot", "ardupilot"]) == 0
     assert "warning" not in capsys.readouterr().err
+
+
+HOME_ROW = "0\t1\t0\t16\t0\t0\t0\t0\t-35.3632620\t149.1652370\t584.09\t1\n"
+
+
+@pytest.mark.parametrize(
+    ("row", "message"),
+    [
+        (
+            "1\t0\t3\t16\t0\t0\t0\t0\t123.0\t149.0\t30\t1",
+            "line 3: latitude (x) 123.0 deg is outside",
+        ),
+        ("1\t0\t3\t16\t0\t0\t0\t0\t-35.0\t-200.5\t30\t1", "line 3: longitude (y)"),
+        ("1\t0\t3\t16\t0\t0\t0\t0\tnan\t149.0\t30\t1", "line 3: latitude (x) cannot be NaN"),
+        ("1\t0\t42\t16\t0\t0\t0\t0\t-35.0\t149.0\t30\t1", "line 3: frame 42 is not a MAV_FRAME"),
+        ("1\t0\t3\t4242\t0\t0\t0\t0\t-35.0\t149.0\t30\t1", "line 3: command 4242 is not a MAV_CMD"),
+    ],
+)
+def test_rows_no_vehicle_would_fly_exit_2_naming_line_and_field(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], row: str, message: str
+) -> None:
+    source = tmp_path / "bad.waypoints"
+    source.write_text("QGC WPL 110\n" + HOME_ROW + row + "\n")
+    assert main(["convert", str(source), str(tmp_path / "out.plan")]) == 2
+    err = capsys.readouterr().err
+    assert f"bad.waypoints: {message}" in err and "Traceback" not in err
+    assert not (tmp_path / "out.plan").exists()
+
+
+def test_plan_items_off_the_globe_exit_2_naming_the_field(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    good = tmp_path / "good.waypoints"
+    good.write_text("QGC WPL 110\n" + HOME_ROW + "1\t0\t3\t16\t0\t0\t0\t0\t-35.0\t149.0\t30\t1\n")
+    plan = tmp_path / "m.plan"
+    assert main(["convert", str(good), str(plan)]) == 0
+    document = json.loads(plan.read_text())
+    document["mission"]["items"][0]["params"][4] = 123.0
+    plan.write_text(json.dumps(document))
+    assert main(["convert", str(plan), str(tmp_path / "back.waypoints")]) == 2
+    assert "mission.items[0].params[4]: 123.0 deg is outside -90..90" in capsys.readouterr().err
+
+
+def test_autopilot_is_case_insensitive(tmp_path: Path) -> None:
+    good = tmp_path / "good.waypoints"
+    good.write_text("QGC WPL 110\n" + HOME_ROW)
+    assert main(["convert", str(good), str(tmp_path / "m.plan"), "--autopilot", "PX4"]) == 0
+    assert json.loads((tmp_path / "m.plan").read_text())["mission"]["firmwareType"] == 12

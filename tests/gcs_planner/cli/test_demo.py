@@ -8,7 +8,10 @@ from pathlib import Path
 import pytest
 
 from gcs_planner.cli.main import main
+from mission.formats.fence_files import read_fence_waypoints, read_rally_waypoints
+from mission.formats.qgc_plan import read_plan
 from mission.formats.waypoints import read_waypoints
+from mission.geofence import fence_from_items, rally_from_items
 
 
 @pytest.mark.parametrize("profile", ["ardupilot", "px4"])
@@ -18,6 +21,9 @@ def test_demo_plans_exports_and_uploads_a_verified_mission(
     assert main(["demo", "--out", str(tmp_path), "--profile", profile]) == 0
     out = capsys.readouterr().out
     assert "uploaded and verified" in out
+    table = out.split("read back from the vehicle:")[1]
+    assert "   1  NAV_TAKEOFF" in table and "NAV_WAYPOINT" in table  # names, not 22 and 16
+    assert "GLOBAL_RELATIVE_ALT_INT" in table
 
     report = json.loads((tmp_path / "report.json").read_text())
     assert report["status"] == "feasible" and report["feasible"] is True
@@ -29,3 +35,15 @@ def test_demo_plans_exports_and_uploads_a_verified_mission(
     assert len(stored) == len(exported) > 3
     # seq 0 is home, which the vehicle keeps as its own; every other item must be identical.
     assert stored[1:] == exported[1:]
+
+    # The plan's fence and rally points: files MAVProxy loads, the .plan QGC shows, the vehicle.
+    fence = fence_from_items(read_fence_waypoints((tmp_path / "fence.waypoints").read_text()))
+    rally = rally_from_items(read_rally_waypoints((tmp_path / "rally.waypoints").read_text()))
+    assert len(fence.polygons) == 1 and len(fence.circles) >= 1 and len(rally) == 2
+    plan_file = read_plan((tmp_path / "mission.plan").read_text())
+    assert plan_file.fence() == fence and len(plan_file.rally()) == 2
+    assert report["fence"]["path_inside"] is True
+    assert len(report["fence"]["circles"]) + len(report["fence"]["left_out"]) == 6
+    count = len(fence.polygons[0].vertices_deg) + len(fence.circles)
+    assert f"uploaded and verified the fence: {count} items" in out
+    assert "uploaded and verified the rally: 2 items" in out

@@ -160,3 +160,57 @@ def test_bad_mission_option_is_refused_before_planning(
     assert main(argv) == 2
     assert "--speed-m-s" in capsys.readouterr().err
     assert not report.exists()  # nothing was planned
+
+
+@pytest.mark.parametrize(
+    ("outputs", "message"),
+    [
+        (
+            ["--plot", "/nonexistent/p.png"],
+            "--plot /nonexistent/p.png: folder /nonexistent does not",
+        ),
+        (["--plot", "{tmp}/p.jpg"], "--plot {tmp}/p.jpg: writes .png files, found '.jpg'"),
+        (["--report", "{tmp}/r.txt"], "--report {tmp}/r.txt: writes .json files"),
+        (["--waypoints", "{tmp}/out.plan"], "--waypoints {tmp}/out.plan: writes .waypoints"),
+        (["--qgc-plan", "{tmp}/out.waypoints"], "--qgc-plan {tmp}/out.waypoints: writes .plan"),
+        (["--kml", "{tmp}/p"], "--kml {tmp}/p: writes .kml files, found no extension"),
+        (["--geojson", "{tmp}"], "--geojson {tmp}: writes .geojson"),
+        (["--report", "{tmp}/x.json", "--geojson", "{tmp}/x.json"], "is also --report"),
+        (["--report", "{tmp}/scenario.json"], "is also the scenario"),
+        (["--plot", "{tmp}/scenario.json/p.png"], "folder {tmp}/scenario.json is not a folder"),
+    ],
+)
+def test_output_paths_are_checked_before_planning(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], outputs: list[str], message: str
+) -> None:
+    path = _write(tmp_path, _detour())
+    report = tmp_path / "first.json"
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in outputs]
+    assert main(["plan", str(path), *SMALL, "--report", str(report), *argv]) == 2
+    out = capsys.readouterr()
+    assert message.replace("{tmp}", str(tmp_path)) in out.err
+    assert "status" not in out.out and not report.exists()  # nothing was planned
+    assert json.loads(path.read_text()) == _detour()  # the scenario is untouched
+
+
+@pytest.mark.parametrize("particles", ["1000000", "10000000"])
+def test_a_budget_beyond_memory_is_refused_with_the_estimate(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], particles: str
+) -> None:
+    path = _write(tmp_path, _detour())
+    assert main(["plan", str(path), "--particles", particles]) == 2
+    err = capsys.readouterr().err
+    assert f"--particles {particles} with 40 nodes needs about" in err and "GiB" in err
+    assert "lower --particles or --nodes" in err and "Traceback" not in err
+
+
+def test_the_memory_cap_is_an_option(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = _write(tmp_path, _detour())
+    assert main(["plan", str(path), *SMALL, "--max-memory-gb", "0.00001"]) == 2
+    assert "more than the --max-memory-gb cap of 1e-05 GiB" in capsys.readouterr().err
+    assert main(["plan", str(path), *SMALL, "--max-memory-gb", "1"]) == 0
+
+
+def test_algorithm_in_capitals(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["plan", str(_write(tmp_path, _detour())), *SMALL, "--algorithm", "PSO"]) == 0
+    assert "algorithm  pso" in capsys.readouterr().out

@@ -117,7 +117,9 @@ def test_no_vehicle_exits_1(mission_file: Path, capsys: pytest.CaptureFixture[st
         (["mock-autopilot", "--listen", "udpin:127.0.0.1:0", "--home", "1,2"], "--home"),
         (["mock-autopilot", "--listen", "udpin:127.0.0.1:0", "--reject", "NOPE"], "--reject"),
         (["mock-autopilot", "--listen", "udpin:127.0.0.1:0", "--loss", "2"], "loss"),
-        (["mock-autopilot", "--listen", "udp:127.0.0.1:5"], "--listen"),
+        (["mock-autopilot", "--listen", "udp:127.0.0.1"], "--listen"),
+        (["mock-autopilot", "--listen", "udpin:127.0.0.1:70000"], "--listen"),
+        (["upload", "{file}", "--connect", "udpout:127.0.0.1:99999"], "--connect"),
     ],
 )
 def test_bad_input_exits_2_naming_the_field(
@@ -188,3 +190,85 @@ def test_fence_upload_goes_to_the_fence_list(tmp_path: Path) -> None:
         assert main(argv) == 0
         assert [i.command for i in autopilot.mission(MissionType.FENCE)] == [5003] * 4
         assert autopilot.mission() == []
+
+
+def test_upload_of_a_file_with_a_position_off_the_globe_exits_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bad = tmp_path / "bad.waypoints"
+    rows = write_waypoints(mission(3)).splitlines()
+    rows[2] = rows[2].replace("-35.36000000", "123.00000000")
+    bad.write_text("\n".join(rows) + "\n")
+    assert main(["upload", str(bad), "--connect", "udpout:127.0.0.1:9"]) == 2
+    err = capsys.readouterr().err
+    assert "line 3: latitude (x) 123.0 deg is outside -90..90" in err
+
+
+def test_upload_shows_progress_and_resends_on_a_terminal(
+    mission_file: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
+    with MockAutopilot("udpin:127.0.0.1:0", loss=0.3, seed=4) as autopilot:
+        assert main(["upload", str(mission_file), "--connect", autopilot.connect_url]) == 0
+    captured = capsys.readouterr()
+    assert "] item 5/5, " in captured.err and " re-sends" in captured.err
+    assert "reading the mission back" in captured.err
+    assert "uploaded 5 items" in captured.out
+
+
+def test_upload_is_quiet_when_stderr_is_not_a_terminal(
+    mission_file: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with MockAutopilot("udpin:127.0.0.1:0") as autopilot:
+        assert main(["upload", str(mission_file), "--connect", autopilot.connect_url]) == 0
+    assert capsys.readouterr().err == ""
+
+
+def test_a_listening_link_that_hears_nothing_says_how_to_reach_a_listening_mock(
+    mission_file: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = ["upload", str(mission_file), "--connect", "udp:127.0.0.1:0"]
+    assert main([*argv, "--heartbeat-timeout-s", "0.3"]) == 1
+    err = capsys.readouterr().err
+    assert "no heartbeat" in err and "use --connect udpout:HOST:PORT" in err
+
+
+def test_a_second_mock_on_the_same_port_refuses_to_start(tmp_path: Path) -> None:
+    with MockAutopilot("udpin:127.0.0.1:0") as first:
+        _, port = first.address
+        for scheme in ("udpin", "udp"):
+            done = subprocess.run(
+                [*CLI, "mock-autopilot", "--listen", f"{scheme}:127.0.0.1:{port}"],
+                capture_output=True,
+                text=True,
+                timeout=60,
+                check=False,
+            )
+            assert done.returncode == 1, done.stdout
+            assert "already in use" in done.stderr and "listening" not in done.stdout
+        # the first one still holds the whole mission protocol
+        path = tmp_path / "m.waypoints"
+        path.write_text(write_waypoints(mission(6)))
+        assert main(["upload", str(path), "--connect", first.connect_url]) == 0
+
+
+def test_two_mock_processes_cannot_share_a_port(tmp_path: Path) -> None:
+    argv = [*CLI, "mock-autopilot", "--listen", "udpin:127.0.0.1:0"]
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    with subprocess.Popen(
+        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
+    ) as proc:
+        try:
+            line = read_line(proc, 30.0)
+            port = line.split("connect with udpout:127.0.0.1:")[1].rstrip(")\n")
+            second = subprocess.run(
+                [*CLI, "mock-autopilot", "--listen", f"udpin:127.0.0.1:{port}"],
+                capture_output=True,
+                text=True,
+                timeout=60,
+                check=False,
+            )
+            assert second.returncode == 1 and "already in use" in second.stderr
+        finally:
+            proc.send_signal(signal.SIGTERM)
+            proc.communicate(timeout=10)

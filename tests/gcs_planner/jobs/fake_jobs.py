@@ -13,6 +13,7 @@ import os
 import time
 from typing import Any
 
+from gcs_planner.jobs.status import JobStatus
 from gcs_planner.jobs.worker import JobOutcome, ProgressFn
 
 
@@ -29,7 +30,7 @@ def stepping_job(payload: dict[str, Any], progress: ProgressFn) -> JobOutcome:
         "mission.waypoints": b"QGC WPL 110\n",
         "plot.png": b"\x89PNG\r\n\x1a\n",
     }
-    return JobOutcome(status="feasible", report=report, artifacts=artifacts)
+    return JobOutcome(status=JobStatus.FEASIBLE, report=report, artifacts=artifacts)
 
 
 def failing_job(payload: dict[str, Any], progress: ProgressFn) -> JobOutcome:

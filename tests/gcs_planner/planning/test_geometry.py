@@ -1,4 +1,4 @@
-"""Point-segment distance and densification."""
+"""Point-segment distance, densification and points at a distance along a polyline."""
 
 from __future__ import annotations
 
@@ -8,9 +8,15 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gcs_planner.planning.geometry import densify, point_segment_distance
+from gcs_planner.planning.geometry import (
+    cumulative_arc_length,
+    densify,
+    point_segment_distance,
+    points_at_arc_length,
+)
 
 coord = st.floats(-1e4, 1e4, allow_nan=False)
+metres = st.floats(-1e4, 1e4).map(lambda value: round(value, 3))  # mm, no subnormals
 
 
 def _d(ax: float, ay: float, bx: float, by: float, px: float, py: float) -> float:
@@ -60,3 +66,29 @@ def test_densify_bounds_the_step_and_keeps_the_points() -> None:
         assert np.isclose(dense, point).all(axis=1).any()
     np.testing.assert_array_equal(dense[0], points[0])
     np.testing.assert_array_equal(dense[-1], points[-1])
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    points=st.lists(st.tuples(metres, metres), min_size=2, max_size=6),
+    fractions=st.lists(st.floats(0.0, 1.0), min_size=1, max_size=8),
+)
+def test_points_at_arc_length_lie_on_the_polyline_at_that_distance(
+    points: list[tuple[float, float]], fractions: list[float]
+) -> None:
+    polyline = np.array(points)
+    arc = cumulative_arc_length(polyline)
+    assert arc[0] == 0.0 and (np.diff(arc) >= 0).all()
+    at = arc[-1] * np.array(fractions)
+    found = points_at_arc_length(polyline, arc, at)
+    scale = 1e-6 * max(1.0, float(arc[-1]))
+    for point, distance in zip(found, at, strict=True):
+        # On some segment of the polyline ...
+        gaps = [_d(*polyline[i], *polyline[i + 1], *point) for i in range(len(polyline) - 1)]
+        assert min(gaps) <= scale
+        # ... and the length of the polyline up to it is the distance asked for.
+        segment = int(np.clip(np.searchsorted(arc, distance, side="right") - 1, 0, len(arc) - 2))
+        along = arc[segment] + float(np.hypot(*(point - polyline[segment])))
+        assert abs(along - distance) <= scale
+    ends = points_at_arc_length(polyline, arc, np.array([-1.0, 0.0, arc[-1], arc[-1] + 1.0]))
+    np.testing.assert_allclose(ends, polyline[[0, 0, -1, -1]], atol=scale)

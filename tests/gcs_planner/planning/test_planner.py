@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from gcs_planner.planning.errors import ScenarioError
-from gcs_planner.planning.planner import PlanOptions, PlanResult, PlanStatus, plan
+from gcs_planner.planning.feasibility import PathChecker
+from gcs_planner.planning.planner import PlannerStatus, PlanOptions, PlanResult, plan
 from gcs_planner.planning.problem import PlanningProblem
 from gcs_planner.planning.seeds import straight_line_seeds
 
@@ -26,7 +27,7 @@ def result(problem: PlanningProblem) -> PlanResult:
 
 
 def test_feasible_plan_and_its_figures(problem: PlanningProblem, result: PlanResult) -> None:
-    assert result.status is PlanStatus.FEASIBLE and result.feasible
+    assert result.status is PlannerStatus.FEASIBLE and result.feasible
     assert result.algorithm == "ipso" and result.seed == 1
     assert result.nodes_local.shape == (5, 3)
     np.testing.assert_allclose(result.path_local[0], problem.start_m)
@@ -35,11 +36,19 @@ def test_feasible_plan_and_its_figures(problem: PlanningProblem, result: PlanRes
     assert steps.max() <= 0.5 * problem.terrain.cell_x_m + 1e-6
     assert problem.min_agl_m <= result.min_agl_m <= result.max_agl_m <= problem.max_agl_m
     assert result.min_threat_clearance_m >= 0.0
-    assert len(result.history) == 40 and result.history[-1] <= result.history[0]
+    assert len(result.history) == 40
+    assert all(b <= a for a, b in zip(result.history, result.history[1:], strict=False))
     assert result.cost is not None and result.cost.violation == 0.0
+    assert result.cost.optimiser_violation == 0.0 and not result.retried
+    assert result.history[-1] == pytest.approx(result.cost.total, rel=1e-6)
     straight_m = float(np.linalg.norm(problem.goal_m - problem.start_m))
     assert result.path_length_m > straight_m  # the threats force a detour
-    assert result.runtime_s > 0 and result.particles == 60 and result.iterations == 40
+    assert result.particles == 60 and result.iterations == 40
+    assert result.evaluations == 60 + 40 * (60 + 20)  # the initial swarm, then 20 mutants a step
+    # The reported figures are the exact check's of the reported path.
+    check = PathChecker(problem).check(result.path_local)
+    assert check.feasible and result.min_agl_m == check.min_agl_m
+    assert result.min_threat_clearance_m == check.min_threat_clearance_m
 
 
 def test_same_seed_same_plan_bit_for_bit(problem: PlanningProblem, result: PlanResult) -> None:
@@ -52,10 +61,17 @@ def test_same_seed_same_plan_bit_for_bit(problem: PlanningProblem, result: PlanR
 
 @pytest.mark.parametrize("algorithm", ["pso", "ldwpso", "cpso"])
 def test_every_variant_runs(problem: PlanningProblem, algorithm: str) -> None:
-    outcome = plan(problem, PlanOptions(algorithm=algorithm, particles=30, iterations=10, nodes=4))
-    assert outcome.algorithm == algorithm
-    assert outcome.status in (PlanStatus.FEASIBLE, PlanStatus.INFEASIBLE)
-    assert not outcome.seeded
+    options = PlanOptions(algorithm=algorithm, particles=30, iterations=10, nodes=4)
+    outcome = plan(problem, options)
+    assert outcome.algorithm == algorithm and not outcome.seeded
+    # Whatever the verdict, it is the exact check's verdict on the path reported, and the
+    # reported violation is zero exactly when it is feasible.
+    check = PathChecker(problem).check(outcome.path_local)
+    assert outcome.feasible is check.feasible and outcome.reasons == check.reasons
+    expected = PlannerStatus.FEASIBLE if check.feasible else PlannerStatus.INFEASIBLE
+    assert outcome.status is expected
+    assert outcome.cost is not None and (outcome.cost.violation == 0.0) is outcome.feasible
+    assert outcome.attempts[-1].nodes in (4, 8) and outcome.nodes in (4, 8)
 
 
 def test_a_wall_of_threats_is_infeasible() -> None:
@@ -68,7 +84,7 @@ def test_a_wall_of_threats_is_infeasible() -> None:
         )
     )
     outcome = plan(problem, PlanOptions(particles=30, iterations=15, nodes=4))
-    assert outcome.status is PlanStatus.INFEASIBLE and not outcome.feasible
+    assert outcome.status is PlannerStatus.INFEASIBLE and not outcome.feasible
     assert outcome.min_threat_clearance_m < 0
     assert any("collision zone" in reason for reason in outcome.reasons)
     assert outcome.cost is not None and np.isfinite(outcome.cost.total)
@@ -145,7 +161,7 @@ def test_progress_and_cancellation(problem: PlanningProblem) -> None:
 def test_invalid_result_from_an_error() -> None:
     error = ScenarioError("start.agl_m", "outside the band", "invalid_start")
     outcome = PlanResult.invalid(error, "ipso", 3)
-    assert outcome.status is PlanStatus.INVALID_START and not outcome.feasible
+    assert outcome.status is PlannerStatus.INVALID_START and not outcome.feasible
     assert outcome.reasons == ["start.agl_m: outside the band"]
     assert outcome.path_local.shape == (0, 3) and outcome.path_length_m == 0.0
 
@@ -190,12 +206,12 @@ def test_plan_or_invalid_turns_refusals_into_results() -> None:
         return problem_from(scenario_data(goal={"x_m": 5000.0, "y_m": 1000.0, "agl_m": 50.0}))
 
     outcome = plan_or_invalid(refused, PlanOptions(algorithm="cpso", seed=4))
-    assert outcome.status is PlanStatus.INVALID_GOAL and outcome.algorithm == "cpso"
+    assert outcome.status is PlannerStatus.INVALID_GOAL and outcome.algorithm == "cpso"
     assert "goal.x_m" in outcome.reasons[0]
     fine = plan_or_invalid(
         lambda: problem_from(scenario_data()), PlanOptions(particles=10, iterations=3, nodes=2)
     )
-    assert fine.status is PlanStatus.FEASIBLE
+    assert fine.status is PlannerStatus.FEASIBLE
     assert fine.parameters["node_order"] == "along_track" and fine.parameters["particles"] == 10
 
 
@@ -216,7 +232,73 @@ def test_auto_node_order_follows_a_route_that_doubles_back() -> None:
     assert forward.parameters["node_order"] == "along_track"
     backward = plan(problem, PlanOptions(seed_source=route(False), **options))  # type: ignore[arg-type]
     assert backward.parameters["node_order"] == "as_given"
-    fixed = plan(
-        problem, PlanOptions(seed_source=route(False), node_order="along_track", **options)
-    )  # type: ignore[arg-type]
+    fixed_options = PlanOptions(seed_source=route(False), node_order="along_track", **options)  # type: ignore[arg-type]
+    fixed = plan(problem, fixed_options)
     assert fixed.parameters["node_order"] == "along_track"
+
+
+def test_a_retry_follows_a_best_particle_that_carries_a_violation() -> None:
+    """The optimiser rates a segment clear of a threat with a top only when both ends are
+    above it, so one node over the threat carries a violation although the flown path climbs
+    above the top far from the zone and passes the exact check: the planner retries with
+    twice the nodes and keeps the better run."""
+    threat = {"x_m": 1000.0, "y_m": 1000.0, "radius_m": 100.0, "top_m": 150.0}
+    problem = problem_from(scenario_data(threats=[threat]))  # ground 100 m, start/goal 150 m
+
+    def over_the_threat(
+        p: PlanningProblem, n_nodes: int, n_paths: int, rng: np.random.Generator
+    ) -> np.ndarray:
+        xs = np.array([1000.0]) if n_nodes == 1 else np.linspace(700.0, 1300.0, n_nodes)
+        nodes = np.stack([xs, np.full(n_nodes, 1000.0), np.full(n_nodes, 110.0)], axis=1)
+        return np.repeat(nodes.reshape(1, -1), n_paths, axis=0)
+
+    options = PlanOptions(
+        particles=1,
+        iterations=1,
+        nodes=1,
+        seed_source=over_the_threat,
+        seed_fraction=1.0,
+        swarm={"velocity_fraction": 1e-9, "mutation": False},
+    )
+    outcome = plan(problem, options)
+    first, second = outcome.attempts
+    assert first.feasible and "still carries" in first.retry_reason
+    assert second.nodes == 2 and second.retry_reason == ""
+    assert outcome.feasible and outcome.nodes == 2 and second.cost < first.cost
+    assert outcome.cost is not None and outcome.cost.optimiser_violation == 0.0
+
+
+def test_a_goal_at_the_start_is_refused_unless_a_loiter_is_asked_for() -> None:
+    same = {"x_m": 100.0, "y_m": 1000.0, "agl_m": 50.0}
+    with pytest.raises(ScenarioError) as caught:
+        problem_from(scenario_data(goal=dict(same)))
+    assert caught.value.field == "goal" and caught.value.status == "invalid_goal"
+    assert "loiter" in caught.value.reason
+    loop = problem_from(scenario_data(goal=dict(same), loiter=True))
+    outcome = plan(loop, PlanOptions(particles=20, iterations=5, nodes=3))
+    np.testing.assert_allclose(outcome.path_local[0], outcome.path_local[-1])
+    assert outcome.cost is not None and np.isfinite(outcome.cost.total)
+
+
+def _cliff_problem(limit_deg: float | None) -> PlanningProblem:
+    """A 50 m cell grid whose east half is a 1000 m plateau: the wall between needs about
+    87 deg from a leg half a cell long."""
+    grid = np.full((41, 41), 100.0)
+    grid[:, 21:] = 1100.0
+    uav = {"diameter_m": 2.0, "danger_margin_m": 20.0, "min_agl_m": 30.0, "max_agl_m": 120.0}
+    if limit_deg is not None:
+        uav["max_climb_deg"] = limit_deg
+    return problem_from(
+        scenario_data(terrain={"grid_m": grid.tolist(), "cell_size_m": 50.0}, uav=uav)
+    )
+
+
+def test_a_cliff_beyond_the_climb_limit_is_honestly_infeasible() -> None:
+    options = PlanOptions(particles=40, iterations=20, nodes=4)
+    free = plan(_cliff_problem(None), options)
+    limited = plan(_cliff_problem(30.0), options)
+    assert not limited.feasible
+    assert any("steeper than max_climb_deg 30" in reason for reason in limited.reasons)
+    assert limited.cost is not None and limited.cost.optimiser_violation > 0.0
+    steepest = PathChecker(_cliff_problem(30.0)).check(free.path_local)
+    assert not steepest.feasible  # the unlimited plan climbs the wall steeply

@@ -112,9 +112,63 @@ def test_the_planner_refines_the_nodes_when_the_path_fails(
     options = {"particles": 20, "iterations": 5, "nodes": 3}
     refined = plan(flat, PlanOptions(**options))  # type: ignore[arg-type]
     assert refined.feasible and refined.nodes == 6 and refined.nodes_local.shape == (6, 3)
-    assert refined.parameters["refined_from_nodes"] == 3
+    assert refined.retried and [a.nodes for a in refined.attempts] == [3, 6]
+    first, second = refined.attempts
+    assert not first.feasible and "with 3 nodes is infeasible" in first.retry_reason
+    assert first.violation_m > 0 and second.feasible and second.violation_m == 0.0
     direct = plan(flat, PlanOptions(**{**options, "nodes": 6}))  # type: ignore[arg-type]
     np.testing.assert_array_equal(refined.path_local, direct.path_local)
+    assert second.cost == direct.attempts[0].cost
     assert refined.evaluations > direct.evaluations  # both runs are counted
+    assert not direct.retried and direct.attempts[0].retry_reason == ""
     faithful = plan(flat, PlanOptions(paper_faithful=True, **options))  # type: ignore[arg-type]
-    assert not faithful.feasible and faithful.nodes == 3
+    assert not faithful.feasible and faithful.nodes == 3 and not faithful.retried
+
+
+def test_a_worse_retry_is_not_kept(flat: PlanningProblem, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Both runs infeasible: the result is the run with the lower cost, whichever it was."""
+    import gcs_planner.planning.planner as planner_module
+
+    def always_failing(points: np.ndarray, step_m: float, kind: str = "cubic") -> np.ndarray:
+        path = densify(points, step_m)
+        path[len(path) // 2, 2] = 80.0  # 50 m under the band, beyond repair
+        return path
+
+    monkeypatch.setattr(planner_module, "smooth_path", always_failing)
+    options = {"particles": 20, "iterations": 5, "nodes": 3}
+    kept = plan(flat, PlanOptions(**options))  # type: ignore[arg-type]
+    assert not kept.feasible and kept.retried
+    costs = [attempt.cost for attempt in kept.attempts]
+    assert kept.cost is not None and kept.cost.total == min(costs)
+    assert kept.nodes == kept.attempts[int(np.argmin(costs))].nodes
+    # Three nodes fly the flat line more cheaply than six: the first run is the better one.
+    assert kept.nodes == 3 and costs[0] < costs[1]
+
+
+def test_a_leg_that_dips_between_samples_over_a_crest_is_lifted() -> None:
+    """Every sample is inside the band, but the leg between the two samples either side of a
+    knife ridge's crest passes 4 m too low over it: both its ends are lifted by that much."""
+    grid = np.zeros((5, 5))
+    grid[:, 2] = 100.0  # 30 m cells, the crest along x = 60 m
+    uav = {"diameter_m": 2.0, "danger_margin_m": 10.0, "min_agl_m": 30.0, "max_agl_m": 200.0}
+    problem = problem_from(
+        scenario_data(
+            terrain={"grid_m": grid.tolist(), "cell_size_m": 30.0},
+            start={"x_m": 0.0, "y_m": 60.0, "agl_m": 140.0},
+            goal={"x_m": 120.0, "y_m": 60.0, "agl_m": 140.0},
+            uav=uav,
+        )
+    )
+    x = np.array([0.0, 25.0, 50.0, 70.0, 95.0, 120.0])  # no sample on the crest
+    ground = problem.terrain.height_at(x, np.full(6, 60.0))
+    path = np.column_stack([x, np.full(6, 60.0), np.maximum(ground + 40.0, 126.0)])
+    assert ((path[:, 2] - ground) >= problem.min_agl_m).all()
+    check = PathChecker(problem).check(path)
+    assert not check.feasible and check.min_agl_m == pytest.approx(26.0)
+    repaired = repair_altitude(problem, path, max_change_m=17.0)
+    assert repaired is not None
+    fixed, change_m = repaired
+    assert change_m == pytest.approx(4.5)  # 4 m under the band, and 0.5 m inside it
+    lifted = np.flatnonzero(fixed[:, 2] != path[:, 2])
+    assert lifted.tolist() == [2, 3]  # the two ends of the leg over the crest
+    assert PathChecker(problem).check(fixed).feasible

@@ -7,10 +7,21 @@ from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from gcs_planner.planning.errors import ScenarioError
+from gcs_planner.planning.planner import PlanOptions, plan
 from gcs_planner.planning.problem import PlanningProblem, ScenarioLimits
 from gcs_planner.planning.scenario import (
+    COORDINATE_LIMIT_M,
+    MAX_ALTITUDE_M,
+    MAX_CELL_SIZE_M,
+    MAX_RADIUS_M,
+    MAX_UAV_DIAMETER_M,
+    MAX_WEIGHT,
+    MIN_ALTITUDE_M,
+    MIN_CELL_SIZE_M,
     BuiltinTerrain,
     FileTerrain,
     GridTerrain,
@@ -57,7 +68,7 @@ def _with(path: str, value: Any) -> dict[str, Any]:
         ("name", "", "name", "invalid_scenario"),
         ("origin.lat_deg", 95.0, "origin.lat_deg", "invalid_scenario"),
         ("terrain.cell_size_m", -5.0, "terrain.cell_size_m", "invalid_scenario"),
-        ("terrain.cell_size_m", [5.0, 0.0], "terrain.cell_size_m", "invalid_scenario"),
+        ("terrain.cell_size_m", [5.0, 0.0], "terrain.cell_size_m[1]", "invalid_scenario"),
         ("terrain.grid_m", [[1.0, 2.0], [3.0]], "terrain.grid_m", "invalid_scenario"),
         ("weights.length", -1.0, "weights.length", "invalid_scenario"),
         ("start.surprise", 1, "start.surprise", "invalid_scenario"),
@@ -165,3 +176,152 @@ def test_error_pickles_with_its_fields() -> None:
 
     error = pickle.loads(pickle.dumps(ScenarioError("goal.x_m", "outside", "invalid_goal")))
     assert (error.field, error.reason, error.status) == ("goal.x_m", "outside", "invalid_goal")
+
+
+def _number_nodes(node: Any, path: str = "") -> Any:
+    """(path, schema) of every number or integer in a JSON Schema that is not a constant."""
+    if isinstance(node, dict):
+        if node.get("type") in ("number", "integer") and "const" not in node:
+            yield path, node
+        for key, value in node.items():
+            yield from _number_nodes(value, f"{path}/{key}")
+    elif isinstance(node, list):
+        for index, value in enumerate(node):
+            yield from _number_nodes(value, f"{path}/{index}")
+
+
+def test_every_number_in_the_published_schema_is_bounded() -> None:
+    nodes = list(_number_nodes(Scenario.model_json_schema()))
+    assert len(nodes) > 20
+    unbounded = [
+        path
+        for path, node in nodes
+        if not ({"minimum", "exclusiveMinimum"} & set(node))
+        or not ({"maximum", "exclusiveMaximum"} & set(node))
+    ]
+    assert unbounded == []
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "field"),
+    [
+        ("start.x_m", 1e308, "start.x_m"),
+        ("goal.y_m", -1e308, "goal.y_m"),
+        ("start.agl_m", 1e308, "start.agl_m"),
+        ("terrain.cell_size_m", 1e-300, "terrain.cell_size_m"),
+        ("terrain.cell_size_m", 1e308, "terrain.cell_size_m"),
+        ("uav.max_agl_m", 1e308, "uav.max_agl_m"),
+        ("uav.diameter_m", 1e308, "uav.diameter_m"),
+        ("weights.smoothness", 1e308, "weights.smoothness"),
+    ],
+)
+def test_absurd_magnitudes_are_refused_by_the_schema(path: str, value: Any, field: str) -> None:
+    with pytest.raises(ScenarioError) as caught:
+        parse_scenario(_with(path, value))
+    assert caught.value.field == field
+    assert "Input should be" in caught.value.reason
+
+
+def test_absurd_terrain_magnitudes_are_refused_by_the_schema() -> None:
+    synthetic = {"rows": 5, "cols": 5, "cell_size_m": 10.0, "base_m": 1e308}
+    error = _refusal(scenario_data(terrain={"synthetic": synthetic}))
+    assert error.field == "terrain.synthetic.base_m"
+    data = scenario_data()
+    data["terrain"]["grid_m"][3][4] = 1e308
+    assert _refusal(data).field == "terrain.grid_m[3][4]"
+    data = scenario_data(threats=[{"x_m": 1.0, "y_m": 1.0, "radius_m": 5.0, "top_m": 1e308}])
+    assert _refusal(data).field == "threats[0].top_m"
+
+
+def _at(low: float, high: float) -> st.SearchStrategy[float]:
+    """A number in [low, high], often exactly at a bound."""
+    return st.one_of(
+        st.sampled_from([low, high]), st.floats(low, high, allow_nan=False, allow_infinity=False)
+    )
+
+
+@st.composite
+def extreme_scenarios(draw: st.DrawFn) -> dict[str, Any]:
+    """Scenarios with every number drawn up to its published bounds; start and goal often on
+    the (small, synthetic) terrain so that the planner runs.
+
+    Climbs (AGL band, peaks) stay within 2000 cells: the verified path is sampled every half
+    cell along its length, so a 50 km climb over 1 cm cells is millions of samples (slow, not
+    wrong)."""
+    cell_m = draw(_at(MIN_CELL_SIZE_M, MAX_CELL_SIZE_M))
+    side = draw(st.integers(2, 6))
+    extent_m = (side - 1) * cell_m
+    climb_m = min(MAX_ALTITUDE_M / 2, max(2.0, 2000.0 * cell_m))
+    low_agl = draw(_at(0.0, MAX_ALTITUDE_M / 2))
+    high_agl = draw(_at(low_agl + 1.0, low_agl + climb_m))
+
+    def position() -> float:
+        if draw(st.integers(0, 9)) == 0:  # now and then anywhere within the bounds
+            return draw(_at(-COORDINATE_LIMIT_M, COORDINATE_LIMIT_M))
+        return draw(st.floats(0.0, 1.0)) * extent_m
+
+    def endpoint() -> dict[str, float]:
+        return {"x_m": position(), "y_m": position(), "agl_m": draw(_at(low_agl, high_agl))}
+
+    threats = [
+        {
+            "x_m": position(),
+            "y_m": position(),
+            "radius_m": draw(_at(MIN_CELL_SIZE_M, MAX_RADIUS_M)),
+            "top_m": draw(st.one_of(st.none(), _at(MIN_ALTITUDE_M, MAX_ALTITUDE_M))),
+        }
+        for _ in range(draw(st.integers(0, 2)))
+    ]
+    base_m = draw(_at(MIN_ALTITUDE_M, MAX_ALTITUDE_M / 2))
+    return scenario_data(
+        terrain={
+            "synthetic": {
+                "rows": side,
+                "cols": side,
+                "cell_size_m": cell_m,
+                "base_m": base_m,
+                "peaks": draw(st.integers(0, 2)),
+                "peak_height_m": [0.0, draw(_at(0.0, climb_m))],
+                "peak_sigma_m": [MIN_CELL_SIZE_M, draw(_at(MIN_CELL_SIZE_M, MAX_RADIUS_M))],
+            }
+        },
+        start=endpoint(),
+        goal=endpoint(),
+        threats=threats,
+        uav={
+            "diameter_m": draw(_at(0.0, MAX_UAV_DIAMETER_M)),
+            "danger_margin_m": draw(_at(0.0, MAX_RADIUS_M)),
+            "min_agl_m": low_agl,
+            "max_agl_m": high_agl,
+        },
+        weights={
+            name: draw(_at(0.0, MAX_WEIGHT))
+            for name in ("length", "threat", "altitude", "smoothness")
+        },
+    )
+
+
+@settings(max_examples=40, deadline=None)
+@given(extreme_scenarios())
+def test_numbers_within_the_bounds_never_break_the_planner(data: dict[str, Any]) -> None:
+    """Whatever the schema accepts either is refused with a ScenarioError naming a field, or
+    plans (a tiny budget) without any other exception: no overflow, no bad index."""
+    try:
+        problem = problem_from(data)
+    except ScenarioError as error:
+        assert error.field and error.reason
+        return
+    options = PlanOptions(algorithm="ipso", particles=6, iterations=2, nodes=2, seed=1)
+    result = plan(problem, options)
+    assert result.status in {"feasible", "infeasible"}
+
+
+def test_envelope_blocks_wider_than_the_grid_do_not_pad_it() -> None:
+    """A 6 x 6 grid of 1 cm cells under a 60 km climb asked for 136 362-cell envelope blocks,
+    padded to 136 362 x 136 362 cells (139 GiB): the planner failed with MemoryError."""
+    from gcs_planner.planning.envelope import TerrainEnvelope
+
+    terrain = Terrain(np.full((6, 6), 50_000.0), MIN_CELL_SIZE_M, MIN_CELL_SIZE_M)
+    envelope = TerrainEnvelope.build(terrain, 136_362)
+    assert envelope.levels >= 1 and int(envelope.block_rows[-1]) == 1
+    assert envelope.high.size <= 4 * 36

@@ -15,15 +15,26 @@ from gcs_planner.planning.feasibility import PathChecker
 from gcs_planner.planning.geometry import densify
 from gcs_planner.planning.planner import PlanOptions, plan
 from gcs_planner.planning.problem import PlanningProblem
+from gcs_planner.planning.route_legs import legs_violation_m
 from gcs_planner.planning.scenario import parse_scenario
 from gcs_planner.planning.seeding import (
+    better_flying_seed,
     coarse_seed_positions,
+    envelope_rejects_flying_seeds,
+    flies_as_seeded,
     overfly_ceilings_amsl_m,
     problem_bound,
     problem_discs,
     resample_by_arc_length,
 )
+from gcs_planner.planning.visibility_seeds import visibility_seed_positions
 from gcs_planner.terrain_io import load_terrain
+from tests.gcs_planner.planning.test_terrain_search import (
+    CANYON_GOAL,
+    CANYON_START,
+    _l_canyon,
+)
+from tests.gcs_planner.planning.test_terrain_search import _problem as _grid_problem
 
 
 def _problem(
@@ -240,3 +251,65 @@ def test_start_inside_an_overflown_threat_is_seeded() -> None:
     problem = _problem([_threat(400.0, 2000.0, 300.0, top_m=150.0)], flat)
     seeds = coarse_seed_positions(problem, 6, 5, np.random.default_rng(0))
     assert seeds.shape == (5, 18) and np.isfinite(seeds).all()
+
+
+def test_bound_is_infinite_when_a_wall_of_threats_closes_the_map() -> None:
+    # a north-south wall of overlapping threats from edge to edge at x = 2000 m
+    wall = [_threat(2000.0, y, 160.0) for y in np.arange(-100.0, 4200.0, 250.0)]
+    problem = _problem(wall, FLAT)
+    assert math.isinf(problem_bound(problem).length_m)
+    gap = [t for t in wall if abs(t["y_m"] - 3650.0) > 10.0]  # one threat out: a gap
+    assert math.isfinite(problem_bound(_problem(gap, FLAT)).length_m)
+
+
+def _canyon_problem() -> PlanningProblem:
+    return _grid_problem(_l_canyon(), CANYON_START, CANYON_GOAL)
+
+
+def test_where_the_detour_seeds_fly_the_terrain_search_is_not_run() -> None:
+    problem = _problem(BLOCKED)
+    seeds = coarse_seed_positions(problem, 10, 12, np.random.default_rng(4))
+    around = visibility_seed_positions(problem, 10, 12, np.random.default_rng(4))
+    assert flies_as_seeded(problem, around[0])
+    assert np.array_equal(seeds, around)
+
+
+def test_canyon_seeds_fly_where_the_detour_seeds_cannot() -> None:
+    problem = _canyon_problem()
+    seeds = coarse_seed_positions(problem, 10, 20, np.random.default_rng(0))
+    around = visibility_seed_positions(problem, 10, 20, np.random.default_rng(0))
+    assert not any(flies_as_seeded(problem, p) for p in around)
+    flying = [flies_as_seeded(problem, p) for p in seeds]
+    assert all(flying[:12]) and not any(flying[12:])  # 60 % terrain seeds, then the detours
+    cost = PathCost(problem, 10)
+    assert envelope_rejects_flying_seeds(problem, cost, seeds)
+    assert not envelope_rejects_flying_seeds(problem, cost, around)  # none flies
+    assert not envelope_rejects_flying_seeds(
+        problem, PathCost(problem, 10, clearance="exact"), seeds
+    )
+
+
+def test_planner_flies_the_canyon_at_a_small_budget() -> None:
+    problem = _canyon_problem()
+    floor_m = (1500.0 - 150.0) + (1800.0 - 500.0)
+    for seed in range(3):
+        options = PlanOptions(particles=60, iterations=20, nodes=10, seed=seed)
+        result = plan(problem, options)
+        assert result.feasible, result.reasons
+        assert result.path_length_m <= 1.05 * floor_m
+
+
+def test_a_flying_seed_replaces_a_failed_or_costlier_path_only() -> None:
+    problem = _canyon_problem()
+    seeds = coarse_seed_positions(problem, 6, 4, np.random.default_rng(0))
+    cost = PathCost(problem, 6, node_order="as_given")
+    over_plateau = np.linspace(problem.start_m, problem.goal_m, 8)  # straight, into the walls
+    chosen = better_flying_seed(problem, cost, seeds, over_plateau, feasible=False)
+    assert chosen is not None and chosen.shape == (6, 3)
+    assert (
+        legs_violation_m(problem, np.vstack([problem.start_m, chosen, problem.goal_m])).max() == 0
+    )
+    best = np.vstack([problem.start_m, chosen, problem.goal_m])
+    assert better_flying_seed(problem, cost, seeds, best, feasible=True) is None  # not cheaper
+    assert better_flying_seed(problem, cost, None, over_plateau, feasible=False) is None
+    assert better_flying_seed(problem, cost, seeds[4:], over_plateau, feasible=False) is None

@@ -135,8 +135,12 @@ def test_notes_mutation_is_scaled_by_the_range_and_decays() -> None:
     assert mutation.step_scale(T, T) == pytest.approx(0.05 * math.exp(-3.0))
     lower, upper = np.zeros(30), np.full(30, 1000.0)
     best = np.full(30, 500.0)
-    early = mutation.best_mutants(best, 0, T, lower, upper, np.random.default_rng(3))
-    late = mutation.best_mutants(best, T, T, lower, upper, np.random.default_rng(3))
+
+    def mutants(k: float) -> np.ndarray:
+        drawn = mutation.draw(np.random.default_rng(3), k, T, lower, upper, particles=500)
+        return np.asarray(mutation.apply_notes(best, drawn.steps, lower, upper))
+
+    early, late = mutants(0), mutants(T)
     assert (early >= lower).all() and (early <= upper).all()
     changed = early != best
     assert changed.any(axis=1).all()  # every mutant moves at least one coordinate
@@ -148,20 +152,24 @@ def test_literal_mutation_scales_by_the_coordinate() -> None:
     mutation = CauchyMutation(form="literal", beta=1.0)
     assert mutation.step_scale(1, T) == 1.0
     assert mutation.step_scale(3, T) == pytest.approx(math.exp(-2.0))
+    numbers = cauchy(np.random.default_rng(0), (4, 5))
     positions = np.zeros((4, 5))
-    mutation.literal_positions(positions, 1, T, np.random.default_rng(0))
+    mutation.apply_literal(positions, numbers, 1, T)
     assert (positions == 0).all()  # X + X * CM * ... leaves the origin where it is
+    positions = np.full((4, 5), 2.0)
+    mutation.apply_literal(positions, numbers, 3, T)
+    np.testing.assert_allclose(positions, 2.0 + 2.0 * numbers * math.exp(-2.0))
 
 
-def test_drawn_ahead_mutation_equals_drawing_while_mutating() -> None:
-    """`draw` then `apply_notes` (how the engine mutates) is `mutate` with the same numbers."""
+def test_notes_mutants_are_the_best_plus_the_drawn_steps_clipped() -> None:
+    """`draw` then `apply_notes` (how the engine mutates): parent + step, inside the box."""
     mutation = CauchyMutation(mutants=7, rate=0.2)
     lower, upper = np.zeros(9), np.full(9, 100.0)
     best = np.linspace(1.0, 99.0, 9)
     drawn = mutation.draw(np.random.default_rng(4), 10, T, lower, upper, particles=50)
     assert drawn.parents is None and drawn.steps.shape == (7, 9)
-    direct = mutation.best_mutants(best, 10, T, lower, upper, np.random.default_rng(4))
-    np.testing.assert_array_equal(mutation.apply_notes(best, drawn.steps, lower, upper), direct)
+    direct = np.asarray(mutation.apply_notes(best, drawn.steps, lower, upper))
+    np.testing.assert_array_equal(direct, np.clip(best + drawn.steps, lower, upper))
     into = np.empty((7, 9), np.float32)
     mutation.apply_notes(best, drawn.steps, lower, upper, out=into)
     np.testing.assert_array_equal(into, direct.astype(np.float32))

@@ -34,12 +34,34 @@ def test_converging_variants_find_the_minimum(name: str) -> None:
     np.testing.assert_allclose(result.best_position, TARGET, atol=0.3)
 
 
-@pytest.mark.parametrize("name", ["pso", "ldwpso", "cpso", "ipso"])
-def test_history_is_the_best_so_far(name: str) -> None:
-    result = _run(name)
-    assert len(result.history) == 60
-    assert all(b <= a for a, b in zip(result.history, result.history[1:], strict=False))
-    assert result.history[-1] == result.best_cost
+@pytest.mark.parametrize(
+    ("name", "settings"),
+    [
+        ("pso", {}),
+        ("ldwpso", {}),
+        ("cpso", {}),
+        ("ipso", {}),
+        ("ipso", {"cauchy_target": "personal"}),
+        ("ipso", {"mutation_form": "literal"}),
+    ],
+)
+def test_history_is_the_best_so_far(name: str, settings: dict[str, object]) -> None:
+    """After every iteration the history holds the lowest cost evaluated so far (swarm and
+    mutants alike), and the result is the position that scored it."""
+    calls: list[np.ndarray] = []
+
+    def recording(positions: np.ndarray) -> np.ndarray:
+        values = sphere(positions)
+        calls.append(values.min())
+        return values
+
+    options = SwarmSettings(particles=40, iterations=60, **settings)  # type: ignore[arg-type]
+    result = run_swarm(
+        recording, LOWER, UPPER, ALGORITHMS[name](options), options, np.random.default_rng(0)
+    )
+    assert len(result.history) == 60 and len(calls) == 61  # the initial swarm, then each step
+    np.testing.assert_array_equal(result.history, np.minimum.accumulate(calls)[1:])
+    assert result.best_cost == min(calls)
     assert result.best_cost == pytest.approx(float(sphere(result.best_position[None])[0]), rel=1e-5)
     assert (result.best_position >= LOWER).all() and (result.best_position <= UPPER).all()
 

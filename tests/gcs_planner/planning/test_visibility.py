@@ -9,14 +9,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from gcs_planner.planning.detours import detour_alternatives, same_route
 from gcs_planner.planning.seeding import collision_discs
-from gcs_planner.planning.visibility import (
-    Disc,
-    detour_alternatives,
-    polyline_length_m,
-    same_route,
-    shortest_path,
-)
+from gcs_planner.planning.visibility import Disc, polyline_length_m, shortest_path
 
 START = (0.0, 0.0)
 GOAL = (1000.0, 0.0)
@@ -225,3 +220,77 @@ def test_many_overlapping_discs_stay_exact_and_out() -> None:
     assert lengths == sorted(lengths) and lengths[0] == pytest.approx(path.length_m)
     for alternative in alternatives:
         assert _polyline_feasible(alternative.polyline_m, discs, tol_m=1e-3)
+
+
+MAP = (0.0, 0.0, 1000.0, 600.0)  # x_min, y_min, x_max, y_max
+
+
+def _wall(gap_m: float | None) -> list[Disc]:
+    """Discs of radius 60 along x = 500 from below the map to above it, overlapping, with one
+    gap of `gap_m` between two of them 100 m from the northern edge (None: closed)."""
+    gap_y = 500.0
+    spacing = 100.0 if gap_m is None else 120.0 + gap_m
+    below = [gap_y - 0.5 * spacing - 100.0 * i for i in range(8)]
+    above = [gap_y + 0.5 * spacing + 100.0 * i for i in range(3)]
+    return [Disc(500.0, y, 60.0) for y in below + above]
+
+
+def test_a_wall_across_the_map_is_passed_through_its_gap_not_round_its_end() -> None:
+    start, goal = (100.0, 300.0), (900.0, 300.0)
+    open_wall = shortest_path(start, goal, _wall(6.0), MAP)
+    through_gap = math.dist(start, (500.0, 500.0)) + math.dist((500.0, 500.0), goal)
+    assert open_wall.length_m == pytest.approx(through_gap, rel=1e-3)
+    assert np.all(open_wall.polyline_m[:, 1] <= 600.0)
+    closed = shortest_path(start, goal, _wall(None), MAP)
+    assert math.isinf(closed.length_m)
+    # without the map the closed wall is passed round its end, outside the map
+    unbounded = shortest_path(start, goal, _wall(None))
+    assert math.isfinite(unbounded.length_m) and unbounded.polyline_m[:, 1].max() > 600.0
+    assert detour_alternatives(start, goal, _wall(None), bounds=MAP) == []
+
+
+def test_an_arc_that_would_leave_the_map_is_not_used() -> None:
+    disc = Disc(500.0, 80.0, 150.0)  # pokes out of the southern edge
+    start, goal = (100.0, 60.0), (900.0, 60.0)
+    unbounded = shortest_path(start, goal, [disc])
+    bounded = shortest_path(start, goal, [disc], MAP)
+    assert unbounded.polyline_m[:, 1].min() < 0.0  # the short way is south of the disc
+    assert bounded.length_m > unbounded.length_m
+    assert bounded.polyline_m[:, 1].min() >= 0.0 and bounded.polyline_m[:, 1].max() > 230.0
+    assert _polyline_feasible(bounded.polyline_m, [disc], tol_m=0.1)
+
+
+def test_an_end_point_outside_the_map_is_refused() -> None:
+    with pytest.raises(ValueError, match="goal: outside the map"):
+        shortest_path((100.0, 100.0), (1100.0, 100.0), [], MAP)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    st.lists(
+        st.tuples(st.floats(0.0, 1000.0), st.floats(0.0, 600.0), st.floats(10.0, 200.0)),
+        min_size=1,
+        max_size=6,
+    )
+)
+def test_paths_in_the_map_stay_in_it_and_are_never_shorter(
+    raw: list[tuple[float, float, float]],
+) -> None:
+    start, goal = (20.0, 300.0), (980.0, 300.0)
+    discs = [
+        Disc(x, y, r)
+        for x, y, r in raw
+        if math.hypot(x - start[0], y - start[1]) > r + 1.0
+        and math.hypot(x - goal[0], y - goal[1]) > r + 1.0
+    ]
+    bounded = shortest_path(start, goal, discs, MAP)
+    unbounded = shortest_path(start, goal, discs)
+    assert bounded.length_m >= unbounded.length_m * (1.0 - 1e-9)
+    if math.isfinite(bounded.length_m):
+        line = bounded.polyline_m
+        assert np.all((line[:, 0] >= 0.0) & (line[:, 0] <= 1000.0))
+        assert np.all((line[:, 1] >= 0.0) & (line[:, 1] <= 600.0))
+        assert _polyline_feasible(
+            line, discs, tol_m=0.05 + 3e-4 * max((d.radius_m for d in discs), default=0.0)
+        )
+        assert polyline_length_m(line) >= bounded.length_m * (1.0 - 1e-6)

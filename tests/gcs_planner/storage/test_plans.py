@@ -7,17 +7,12 @@ from pathlib import Path
 
 import pytest
 
+from gcs_planner.jobs.status import JobStatus
 from gcs_planner.storage.db import Database
-from gcs_planner.storage.plans import (
-    CANCELLED,
-    FAILED,
-    FEASIBLE,
-    INTERRUPTED_REASON,
-    QUEUED,
-    RUNNING,
-    PlanRepository,
-    json_safe,
-)
+from gcs_planner.storage.plans import INTERRUPTED_REASON, PlanRepository, json_safe
+
+QUEUED, RUNNING = JobStatus.QUEUED, JobStatus.RUNNING
+FEASIBLE, FAILED, CANCELLED = JobStatus.FEASIBLE, JobStatus.FAILED, JobStatus.CANCELLED
 
 
 @pytest.fixture
@@ -122,3 +117,31 @@ def test_a_late_progress_step_never_moves_progress_back(plans: PlanRepository) -
     record = plans.get("p1")
     assert record is not None
     assert (record.progress_iteration, record.progress_best_cost) == (8, 125.0)
+
+
+def test_a_plan_whose_worker_died_is_queued_again_from_the_start(plans: PlanRepository) -> None:
+    plans.create("p1", {})
+    plans.mark_running("p1")
+    plans.update_progress("p1", 7, 10, 50.0)
+    assert plans.requeue("p1")
+    record = plans.get("p1")
+    assert record is not None and record.status is QUEUED
+    assert (record.progress_iteration, record.progress_of, record.progress_best_cost) == (
+        0,
+        0,
+        None,
+    )
+    assert plans.mark_running("p1") and plans.update_progress("p1", 1, 10, 90.0)
+    plans.finish("p1", FEASIBLE)
+    assert not plans.requeue("p1")
+    record = plans.get("p1")
+    assert record is not None and record.status is FEASIBLE
+
+
+def test_statuses_read_back_as_the_enum(plans: PlanRepository) -> None:
+    plans.create("p1", {})
+    record = plans.get("p1")
+    assert record is not None and isinstance(record.status, JobStatus)
+    assert not record.finished
+    with pytest.raises(ValueError, match="final status"):
+        plans.finish("p1", JobStatus.QUEUED)

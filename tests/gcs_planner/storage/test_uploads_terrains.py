@@ -6,14 +6,12 @@ from pathlib import Path
 
 import pytest
 
+from gcs_planner.jobs.status import UploadStatus
 from gcs_planner.storage.db import Database
 from gcs_planner.storage.plans import PlanRepository
 from gcs_planner.storage.terrains import TerrainRecord, TerrainRepository
 from gcs_planner.storage.uploads import (
-    UPLOAD_FAILED,
     UPLOAD_INTERRUPTED_REASON,
-    UPLOAD_QUEUED,
-    UPLOAD_VERIFIED,
     UploadOutcome,
     UploadRepository,
 )
@@ -31,13 +29,13 @@ def test_upload_lifecycle_keeps_the_readback(db: Database) -> None:
     uploads = UploadRepository(db)
     uploads.create("u1", "plan", "copter")
     record = uploads.get("u1")
-    assert record is not None and record.status == UPLOAD_QUEUED
+    assert record is not None and record.status == UploadStatus.QUEUED
     assert uploads.mark_running("u1")
     assert not uploads.mark_running("u1")
     readback = {"matches": True, "items_sent": 4, "items_read": 4, "skipped_seqs": [0]}
     uploads.finish("u1", UploadOutcome(verified=True, items_sent=4, readback=readback))
     record = uploads.get("u1")
-    assert record is not None and record.status == UPLOAD_VERIFIED
+    assert record is not None and record.status == UploadStatus.VERIFIED
     assert record.readback == readback and record.items_sent == 4
 
 
@@ -46,7 +44,7 @@ def test_a_refused_upload_keeps_its_ack(db: Database) -> None:
     uploads.create("u1", "plan", "copter")
     uploads.finish("u1", UploadOutcome(verified=False, ack_code=4, ack_name="NO_SPACE", error="x"))
     record = uploads.get("u1")
-    assert record is not None and record.status == UPLOAD_FAILED
+    assert record is not None and record.status == UploadStatus.FAILED
     assert (record.ack_code, record.ack_name, record.timed_out) == (4, "NO_SPACE", False)
 
 
@@ -60,10 +58,10 @@ def test_restart_fails_unfinished_uploads(db: Database) -> None:
     assert uploads.recover_after_restart() == 2
     for upload_id in ("u1", "u2"):
         record = uploads.get(upload_id)
-        assert record is not None and record.status == UPLOAD_FAILED
+        assert record is not None and record.status == UploadStatus.FAILED
         assert record.error == UPLOAD_INTERRUPTED_REASON
     record = uploads.get("u3")
-    assert record is not None and record.status == UPLOAD_VERIFIED
+    assert record is not None and record.status == UploadStatus.VERIFIED
 
 
 def test_terrain_round_trip(db: Database) -> None:

@@ -20,7 +20,13 @@ from mission.formats.qgc_plan import (
 )
 from mission.formats.waypoints import read_waypoints, write_waypoints
 from mission.items import Frame, MissionItem, renumber
-from tests.mission.support import assert_same_items, mission_files, missions
+from tests.mission.support import (
+    assert_same_items,
+    lat_e7s,
+    lon_e7s,
+    mission_files,
+    missions,
+)
 
 
 def _sample() -> list[MissionItem]:
@@ -81,7 +87,11 @@ def test_plan_file_fields_round_trip() -> None:
         vehicle_type=1,
         cruise_speed_m_s=21.5,
         hover_speed_m_s=4.0,
-        geofence={"circles": [{"inclusion": True}], "polygons": [], "version": 2},
+        geofence={
+            "circles": [{"inclusion": True, "circle": {"center": [1.0, 2.0], "radius": 30.0}}],
+            "polygons": [],
+            "version": 2,
+        },
     )
     again = read_plan(dump_plan(plan))
     assert (again.firmware_type, again.vehicle_type) == (12, 1)
@@ -121,6 +131,18 @@ def _broken(change: str) -> str:
         mission["items"][2]["params"][1] = 1e39
     elif change == "home_alt":
         mission["plannedHomePosition"][2] = 1e39
+    elif change == "home_lat":
+        mission["plannedHomePosition"][0] = 123.0
+    elif change == "home_lon":
+        mission["plannedHomePosition"][1] = -180.5
+    elif change == "lat_range":
+        mission["items"][3]["params"][4] = 123.0
+    elif change == "lon_range":
+        mission["items"][3]["params"][5] = 181.0
+    elif change == "frame_number":
+        mission["items"][0]["frame"] = 99
+    elif change == "command_number":
+        mission["items"][0]["command"] = 9999
     return json.dumps(document)
 
 
@@ -138,6 +160,12 @@ def _broken(change: str) -> str:
         ("auto", "mission.items[0].autoContinue"),
         ("huge", "mission.items[2]"),
         ("home_alt", "mission.plannedHomePosition[2]"),
+        ("home_lat", "mission.plannedHomePosition[0]"),
+        ("home_lon", "mission.plannedHomePosition[1]"),
+        ("lat_range", "mission.items[3].params[4]"),
+        ("lon_range", "mission.items[3].params[5]"),
+        ("frame_number", "mission.items[0].frame"),
+        ("command_number", "mission.items[0].command"),
     ],
 )
 def test_malformed_plans_name_the_field(change: str, where: str) -> None:
@@ -160,9 +188,54 @@ def test_writer_refuses_an_empty_list_and_infinite_values() -> None:
 
 
 @settings(max_examples=100, deadline=None)
-@given(missions(with_current=False))
-def test_random_missions_round_trip_through_plan(items: list[MissionItem]) -> None:
+@given(missions(with_current=False), lat_e7s, lon_e7s)
+def test_random_missions_round_trip_through_plan(
+    items: list[MissionItem], home_x: int, home_y: int
+) -> None:
     # Home as QGC stores it: only its position survives.
     home = MissionItem.home(0.0, 0.0, 0.0)
-    items = [replace(home, x=items[0].x, y=items[0].y, z=items[0].z), *items[1:]]
+    items = [replace(home, x=home_x, y=home_y, z=items[0].z), *items[1:]]
     assert_same_items(read_plan(write_plan(items)).items, items)
+
+
+def test_geofence_and_rally_points_are_written_as_qgroundcontrol_reads_them() -> None:
+    from mission.geofence import FenceCircle, FencePolygon, GeoFence, RallyPoint
+
+    fence = GeoFence(
+        polygons=(FencePolygon(((-35.0, 149.0), (-35.0, 149.01), (-35.01, 149.01))),),
+        circles=(FenceCircle(-35.005, 149.005, 120.0),),
+    )
+    rally = [RallyPoint(-35.002, 149.002, 60.0)]
+    text = write_plan(_sample(), geofence=fence, rally=rally)
+    document = json.loads(text)
+    assert document["geoFence"]["polygons"][0] == {
+        "version": 1,
+        "inclusion": True,
+        "polygon": [[-35.0, 149.0], [-35.0, 149.01], [-35.01, 149.01]],
+    }
+    assert document["geoFence"]["circles"][0]["circle"] == {
+        "center": [-35.005, 149.005],
+        "radius": 120.0,
+    }
+    assert document["rallyPoints"] == {"version": 2, "points": [[-35.002, 149.002, 60.0]]}
+    again = read_plan(text)
+    assert again.fence() == fence and again.rally() == rally
+    assert read_plan(write_plan(_sample())).fence() == GeoFence()
+
+
+@pytest.mark.parametrize(
+    ("section", "value", "where"),
+    [
+        ("geoFence", {"polygons": [{"polygon": [[0, 0], [0, 1]]}]}, r"geoFence.polygons\[0\]"),
+        ("geoFence", {"circles": [{"circle": {"center": [0, 0], "radius": 0}}]}, "radius"),
+        ("rallyPoints", {"points": [[0.0, 0.0, 40000.0]]}, r"rallyPoints.points\[0\].*int16"),
+        ("rallyPoints", [], "rallyPoints: expected a JSON object"),
+    ],
+)
+def test_a_plan_with_a_fence_or_rally_a_vehicle_would_refuse_is_refused(
+    section: str, value: Any, where: str
+) -> None:
+    document = _document()
+    document[section] = value
+    with pytest.raises(PlanFormatError, match=where):
+        read_plan(json.dumps(document))

@@ -85,9 +85,10 @@ def test_command_zero_home_row_reads_as_waypoint() -> None:
     assert items[0].command == Command.NAV_WAYPOINT
 
 
-def test_command_zero_later_is_kept() -> None:
+def test_command_zero_after_home_is_refused() -> None:
     row = WAYPOINT.replace("\t16\t", "\t0\t", 1)
-    assert read_waypoints(HEADER + HOME + row)[1].command == 0
+    with pytest.raises(WaypointsFormatError, match="line 3: command 0 is not a MAV_CMD"):
+        read_waypoints(HEADER + HOME + row)
 
 
 def test_gaps_in_seq_are_renumbered_in_file_order() -> None:
@@ -108,6 +109,15 @@ def test_gaps_in_seq_are_renumbered_in_file_order() -> None:
         (HEADER + HOME + WAYPOINT.replace("2.5", "inf"), 3, "param2"),
         (HEADER + HOME + WAYPOINT.replace("2.5", "1e39"), 3, "float32"),
         (HEADER + HOME + WAYPOINT.replace("-35.3626560", "300"), 3, "int32"),
+        (HEADER + HOME + WAYPOINT.replace("-35.3626560", "123"), 3, "latitude (x) 123.0 deg"),
+        (HEADER + HOME + WAYPOINT.replace("-35.3626560", "-90.0000001"), 3, "-90..90"),
+        (HEADER + HOME + WAYPOINT.replace("149.1650720", "180.5"), 3, "longitude (y) 180.5"),
+        (HEADER + HOME.replace("149.1652370", "-181"), 2, "outside -180..180"),
+        (HEADER + HOME + WAYPOINT.replace("-35.3626560", "NaN"), 3, "latitude (x) cannot be NaN"),
+        (HEADER + HOME + WAYPOINT.replace("149.1650720", "nan"), 3, "longitude (y) cannot be NaN"),
+        (HEADER + HOME + WAYPOINT.replace("\t3\t", "\t99\t", 1), 3, "frame 99 is not a MAV_FRAME"),
+        (HEADER + HOME + WAYPOINT.replace("\t3\t", "\t13\t", 1), 3, "frame 13"),  # reserved
+        (HEADER + HOME + WAYPOINT.replace("\t16\t", "\t9999\t", 1), 3, "command 9999"),
         (HEADER + HOME + HOME, 3, "seq 0 does not follow seq 0"),
         (HEADER + WAYPOINT + HOME, 3, "must increase"),
         (HEADER + HOME + WAYPOINT.replace("\t1\n", "\t256\n"), 3, "autocontinue"),
@@ -168,7 +178,7 @@ def test_random_missions_round_trip_exactly(items: list[MissionItem]) -> None:
 def test_e7_text_round_trip(value: int) -> None:
     text = format_e7(value)
     assert len(text.split(".")[1]) == 8
-    row = f"0\t0\t0\t16\t0\t0\t0\t0\t{text}\t{text}\t0\t1\n"
+    row = f"0\t0\t2\t178\t0\t0\t0\t0\t{text}\t{text}\t0\t1\n"  # x/y not a position
     item = read_waypoints(HEADER + row)[0]
     assert (item.x, item.y) == (value, value)
 

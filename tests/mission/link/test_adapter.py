@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import dataclasses
+import socket
 from collections.abc import Iterator
 
 import pytest
 
 from mission.items import Frame, MissionItem, deg_to_e7
 from mission.link.compare import item_differences
+from mission.link.errors import ConnectionFailedError
 from mission.link.mavlink_adapter import MavlinkTransport, open_transport
 from mission.link.messages import (
     Heartbeat,
@@ -118,6 +120,8 @@ def test_tcpin_serves_one_client_after_another() -> None:
         ("udpout:127.0.0.1:14550", ("udpout:127.0.0.1:14550", None)),
         ("tcp:localhost:5760", ("tcp:localhost:5760", None)),
         ("tcpin:127.0.0.1:0", ("tcpin:127.0.0.1:0", None)),
+        ("udp:127.0.0.1:14550", ("udpin:127.0.0.1:14550", None)),  # pymavlink's udp: listens
+        ("udp:0.0.0.0:0", ("udpin:0.0.0.0:0", None)),
         ("/dev/ttyUSB0,57600", ("/dev/ttyUSB0", 57600)),
         ("/dev/ttyACM0", ("/dev/ttyACM0", 57600)),
         ("COM3,115200", ("COM3", 115200)),
@@ -135,10 +139,61 @@ def test_connection_strings(url: str, expected: tuple[str, int | None]) -> None:
         "udpout:127.0.0.1:0",
         "tcp:host:99999",
         "udpin::5",
-        "udp:1.2.3.4:5",
+        "udp:1.2.3.4",
+        "udpin:::1:14550",  # IPv6: pymavlink cannot open it
+        "udpout:127.0.0.1:65536",
+        "udpout:127.0.0.1:-1",
+        "tcp:127.0.0.1:0",
+        "serial:ttyUSB0",
         "/dev/x,fast",
     ],
 )
 def test_bad_connection_strings_are_refused(url: str) -> None:
     with pytest.raises(ValueError, match="connection"):
         parse_url(url)
+
+
+def test_udp_scheme_listens_like_udpin() -> None:
+    vehicle = open_transport("udp:127.0.0.1:0", 1, 1)
+    try:
+        assert vehicle.local_address is not None
+        host, port = vehicle.local_address
+        gcs = open_transport(f"udpout:{host}:{port}", 255, 190)
+        try:
+            gcs.send(MESSAGES[0])
+            assert isinstance(vehicle.recv(2.0), Heartbeat)
+        finally:
+            gcs.close()
+    finally:
+        vehicle.close()
+
+
+def test_a_udp_port_has_one_listener() -> None:
+    first = open_transport("udpin:127.0.0.1:0", 1, 1)
+    try:
+        _, port = first.local_address or ("", 0)
+        with pytest.raises(ConnectionFailedError, match="already in use"):
+            open_transport(f"udpin:127.0.0.1:{port}", 1, 1)
+        with pytest.raises(ConnectionFailedError, match="already in use"):
+            open_transport(f"udp:127.0.0.1:{port}", 1, 1)
+    finally:
+        first.close()
+
+
+def test_a_port_shared_by_another_reuseaddr_program_is_refused() -> None:
+    # What MAVProxy or another pymavlink program does: SO_REUSEADDR on its listening socket.
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as other:
+        other.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        other.bind(("127.0.0.1", 0))
+        port = other.getsockname()[1]
+        with pytest.raises(ConnectionFailedError, match="already in use"):
+            open_transport(f"udpin:127.0.0.1:{port}", 1, 1)
+
+
+def test_a_listener_closed_frees_its_port() -> None:
+    first = open_transport("udpin:127.0.0.1:0", 1, 1)
+    _, port = first.local_address or ("", 0)
+    first.close()
+    again = open_transport(f"udpin:127.0.0.1:{port}", 1, 1)
+    assert again.local_address == ("127.0.0.1", port)
+    again.close()

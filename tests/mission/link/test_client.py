@@ -328,3 +328,19 @@ def test_target_component_0_locks_onto_the_component_that_answers() -> None:
         assert client.upload(items).verified
         assert client.session.reply_component == 191
     assert all(m.target_component == 0 for m in vehicle.received if isinstance(m, MissionCount))
+
+
+@pytest.mark.parametrize("loss", [0.0, 0.3])
+def test_upload_progress_counts_up_to_the_total_with_the_resends(loss: float) -> None:
+    calls: list[tuple[int, int, int]] = []
+    with mock_client(loss=loss, seed=5) as (client, _):
+        result = client.upload(mission(12), progress=lambda *call: calls.append(call))
+    requested = [call[0] for call in calls]
+    assert calls[-1] == (12, 12, calls[-1][2])  # ACCEPTED: every item, once
+    assert requested == sorted(requested) and {call[1] for call in calls} == {12}
+    if not loss:
+        assert requested == [*range(12), 12]  # every new request, then the ACK
+    resends = [call[2] for call in calls]
+    assert resends == sorted(resends) and resends[-1] <= result.retries
+    if loss:
+        assert resends[-1] > 0  # the re-sends a lossy link costs are shown as they happen
