@@ -6,7 +6,8 @@ Scenario: bench/scenarios/christmas.json (the real 5 m Christmas Island DEM from
 ../shared/testdata, 879 x 1045 cells, 6 threats). Prints markdown tables:
 1. `plan()` wall time (median of --runs) for the product's ipso and the paper-faithful ipso at
    N = 500, T = 200, 20 nodes, with the share of the time spent outside cost evaluation (the cost
-   is timed by wrapping `PathCost.breakdown`; seeding, smoothing and verification are outside).
+   time is `PlanResult.cost_eval_s`, the swarm's cost calls; seeding, smoothing and verification
+   are outside).
 2. The same cost function (`PathCost`, 20 nodes) minimised by pyswarms' GlobalBestPSO and by our
    swarm engine's plain `pso` at the same budget, and the time ratios.
 3. Growth of the product ipso's time with N, T, nodes, threats and DEM size (the DEM resampled to
@@ -21,17 +22,13 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
-from unittest import mock
 
 import numpy as np
 from scipy.ndimage import zoom
 
 from gcs_planner.benchmarks.scenarios import load_bench_scenario
-from gcs_planner.planning import planner as planner_module
 from gcs_planner.planning.cost import PathCost
 from gcs_planner.planning.planner import PlanOptions, plan
 from gcs_planner.planning.problem import PlanningProblem
@@ -51,30 +48,12 @@ EXTRA_THREATS_M = (
 )
 
 
-@contextmanager
-def timed_cost(sink: list[float]) -> Iterator[None]:
-    """Inside: every PathCost.breakdown call made by plan() adds its wall time to sink."""
-
-    class TimedCost(PathCost):
-        def breakdown(self, positions: Any) -> Any:
-            started = time.perf_counter()
-            try:
-                return super().breakdown(positions)
-            finally:
-                sink.append(time.perf_counter() - started)
-
-    with mock.patch.object(planner_module, "PathCost", TimedCost):
-        yield
-
-
 def time_plan(problem: PlanningProblem, options: PlanOptions, runs: int) -> dict[str, float]:
     walls, shares, costs = [], [], []
     for run in range(runs):
-        sink: list[float] = []
-        with timed_cost(sink):
-            result = plan(problem, PlanOptions(**{**options.__dict__, "seed": options.seed + run}))
+        result = plan(problem, PlanOptions(**{**options.__dict__, "seed": options.seed + run}))
         walls.append(result.runtime_s)
-        shares.append(1.0 - sum(sink) / result.runtime_s)
+        shares.append(1.0 - result.cost_eval_s / result.runtime_s)
         costs.append(result.cost.total if result.cost else float("nan"))
     return {
         "median_s": statistics.median(walls),

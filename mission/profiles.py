@@ -7,7 +7,8 @@
   is an error, unless the caller allows the fallback, in which case the same heights above
   ground are flown as AMSL altitudes (converted with our DEM). DO_CHANGE_SPEED must not be in
   frame 0 or 3. PX4 has no home item: our files still hold home at seq 0 (QGroundControl does the
-  same), and `wire_items` drops it for upload.
+  same), `wire_items` drops it for upload and `with_home_row` puts one back in front of a
+  mission read from the vehicle (what QGroundControl does too).
 """
 
 from __future__ import annotations
@@ -36,6 +37,12 @@ class MissionRuleError(ValueError):
 _TERRAIN_FRAMES = frozenset({Frame.GLOBAL_TERRAIN_ALT, Frame.GLOBAL_TERRAIN_ALT_INT})
 _ABSOLUTE_FRAMES = frozenset({Frame.GLOBAL, Frame.GLOBAL_INT})
 _NAV_FIRST, _NAV_LAST = 16, 95  # the MAV_CMD_NAV_* range
+PLACEHOLDER_HOME = MissionItem.home(0.0, 0.0, 0.0)  # a home row when the vehicle gave none
+
+
+def is_home_row(item: MissionItem) -> bool:
+    """True for a mission file's home row: NAV_WAYPOINT in an absolute (AMSL) frame at seq 0."""
+    return item.seq == 0 and item.command == Command.NAV_WAYPOINT and item.frame in _ABSOLUTE_FRAMES
 
 
 @dataclass(frozen=True, slots=True)
@@ -104,8 +111,20 @@ class AutopilotProfile:
             raise MissionRuleError(self.name, problems)
 
     def wire_items(self, items: Sequence[MissionItem]) -> list[MissionItem]:
-        """The items to upload: as they are for ArduPilot; without the home item for PX4."""
-        return renumber(list(items) if self.home_item_uploaded else list(items[1:]))
+        """The items of a mission file (home at seq 0) to upload, renumbered: as they are for
+        ArduPilot; for PX4 without seq 0 when it is a home row (`is_home_row`)."""
+        drop = not self.home_item_uploaded and bool(items) and is_home_row(items[0])
+        return renumber(list(items[1:]) if drop else list(items))
+
+    def with_home_row(
+        self, items: Sequence[MissionItem], home: MissionItem | None = None
+    ) -> list[MissionItem]:
+        """A mission read from the vehicle as a mission file (home at seq 0), renumbered: as it
+        is for ArduPilot (its seq 0 is its home); for PX4 with `home` (else `PLACEHOLDER_HOME`,
+        lat/lon/alt 0 as QGroundControl's) in front."""
+        if self.home_item_uploaded:
+            return renumber(list(items))
+        return renumber([home if home is not None else PLACEHOLDER_HOME, *items])
 
     def without_terrain_frame(
         self, items: Sequence[MissionItem], ground_amsl_m: Callable[[float, float], float]
@@ -139,6 +158,11 @@ PX4 = AutopilotProfile(
     nav_in_mission_frame=False,
 )
 PROFILES: dict[str, AutopilotProfile] = {ARDUPILOT.name: ARDUPILOT, PX4.name: PX4}
+
+
+def profile_of_autopilot(mav_autopilot: int | None) -> AutopilotProfile | None:
+    """The profile of a heartbeat's `MAV_AUTOPILOT` (3 ArduPilot, 12 PX4); None for others."""
+    return next((p for p in PROFILES.values() if p.firmware_type == mav_autopilot), None)
 
 
 def get_profile(name: str | AutopilotProfile) -> AutopilotProfile:

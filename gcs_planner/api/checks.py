@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -104,7 +103,7 @@ def check_scenario(
 
 
 def _stored_terrains(db_path: str, max_cells: int) -> StoredLookup:
-    terrains = TerrainRepository(Database(Path(db_path)))
+    terrains = TerrainRepository(Database(db_path))
 
     def lookup(terrain_id: str) -> Terrain:
         stored = terrains.file(terrain_id)

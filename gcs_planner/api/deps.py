@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import secrets
 from typing import Annotated
 
 from fastapi import Depends, HTTPException, Request, status
@@ -27,12 +26,10 @@ def require_token(
     service: ServiceDep,
     credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
 ) -> None:
-    """When an API token is configured, write endpoints need `Authorization: Bearer <token>`."""
-    token = service.settings.api_token
-    if token is None:
-        return
+    """When tokens are configured, write endpoints need `Authorization: Bearer <token>` of a
+    known token (the request gate has already checked its roles)."""
     given = credentials.credentials if credentials is not None else ""
-    if not secrets.compare_digest(given.encode(), token.get_secret_value().encode()):
+    if service.tokens.principal(given.encode()) is None:
         raise HTTPException(
             status.HTTP_401_UNAUTHORIZED,
             "a valid API token is required: Authorization: Bearer <token>",

@@ -12,10 +12,21 @@ from fastapi import FastAPI
 from starlette.routing import Mount, Route
 
 from gcs_planner import __version__
+from gcs_planner.api import audit, metrics
+from gcs_planner.api.audit import AuditTrail
 from gcs_planner.api.docs import install_docs
 from gcs_planner.api.errors import install_error_handlers
 from gcs_planner.api.gate import RequestGate
-from gcs_planner.api.routes import exports, health, plans, terrains, uploads, vehicles
+from gcs_planner.api.routes import (
+    exports,
+    health,
+    hillshade,
+    plans,
+    terrains,
+    uploads,
+    vehicles,
+    web,
+)
 from gcs_planner.api.service import Service
 from gcs_planner.core.config import Settings
 from gcs_planner.jobs.plan_job import run_plan_job
@@ -46,11 +57,20 @@ def create_app(settings: Settings | None = None, job: JobFn = run_plan_job) -> F
     app.state.service = service
     install_error_handlers(app)
     routers = [module.router for module in (health, terrains, plans, exports, uploads, vehicles)]
+    routers += [hillshade.router, web.router]  # the operator's page and its map layer
+    routers += [audit.router, metrics.router]
     for router in routers:
         app.include_router(router)
     install_docs(app)
     # The app's own routes and each router's (included routers are not flattened in app.routes).
     routes = [route for route in app.router.routes if isinstance(route, Route | Mount)]
     routes += [route for router in routers for route in router.routes]
-    app.add_middleware(RequestGate, settings=settings, routes=routes)
+    app.add_middleware(
+        RequestGate,
+        settings=settings,
+        routes=routes,
+        tokens=service.tokens,
+        audit=AuditTrail(service.audit),
+        metrics=service.metrics,
+    )
     return app

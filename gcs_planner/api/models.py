@@ -14,6 +14,7 @@ from gcs_planner.planning.scenario import (
     Scenario,
     StoredTerrain,
     SyntheticTerrain,
+    Threat,
 )
 
 PlanStatus = JobStatus  # the one job-status vocabulary, shared with storage and the pool
@@ -299,6 +300,43 @@ class UploadPublic(BaseModel):
     error: str | None
     readback: Readback | None
     parts: list[UploadPart] = Field(default_factory=list, description="the outcome per part")
+
+
+ReplanOutcome = Literal["rerouted", "not_needed", "infeasible", "failed"]
+
+
+class ReplanCreate(_Create):
+    """A re-plan of a plan flown by `vehicle`; an unset budget field takes the fast re-plan
+    budget (`gcs_planner.replan.planning.FAST_BUDGET`)."""
+
+    vehicle: str = Field(min_length=1, max_length=64)
+    add_threats: list[Threat] = Field(default_factory=list, max_length=1000)
+    remove_threats: list[int] = Field(
+        default_factory=list, max_length=1000, description="indices of the plan's threats"
+    )
+    upload: bool = Field(default=True, description="replace the vehicle's mission in flight")
+    algorithm: Literal["ipso", "pso", "ldwpso", "cpso"] | None = None
+    particles: int | None = Field(default=None, ge=plan_defaults.MIN_PARTICLES)
+    iterations: int | None = Field(default=None, ge=plan_defaults.MIN_ITERATIONS)
+    nodes: int | None = Field(default=None, ge=plan_defaults.MIN_NODES)
+    seed: int | None = Field(default=None, ge=plan_defaults.MIN_SEED, le=plan_defaults.MAX_SEED)
+
+
+class ThreatsReport(_Create):
+    """Threats reported by an operator or a sensor, in the scenario's local frame."""
+
+    threats: list[Threat] = Field(min_length=1, max_length=1000)
+
+
+class ThreatsAnswer(BaseModel):
+    outcome: Literal["replanning", "not_needed"]
+    vehicle: str
+    plan_id: str = Field(description="the plan last uploaded (verified) to the vehicle")
+    id: str | None = Field(default=None, description="the re-plan (a new plan) when started")
+    status: PlanStatus | None = None
+    conflict: dict[str, Any] | None = Field(
+        default=None, description="the first remaining leg entering a new collision zone"
+    )
 
 
 class Health(BaseModel):

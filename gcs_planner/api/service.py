@@ -22,7 +22,9 @@ from gcs_planner.api.checks import Refusal, TerrainSummary, check_scenario, summ
 from gcs_planner.api.errors import FieldError, field_error
 from gcs_planner.api.isolation import IsolatedRunner, IsolationBusyError, IsolationError
 from gcs_planner.api.limits import plan_request_errors
+from gcs_planner.api.metrics import MeteredPlanRepository, MeteredUploadRepository, ServiceMetrics
 from gcs_planner.api.models import PlanCreate
+from gcs_planner.api.roles import TokenBook
 from gcs_planner.core.config import Settings, VehicleConfig
 from gcs_planner.jobs.events import EventHub, record_event
 from gcs_planner.jobs.plan_job import build_payload
@@ -30,6 +32,7 @@ from gcs_planner.jobs.pool import PlanPool
 from gcs_planner.jobs.status import JobStatus
 from gcs_planner.jobs.uploads import UploadRunner
 from gcs_planner.jobs.worker import JobFn
+from gcs_planner.storage.audit import AuditRepository
 from gcs_planner.storage.db import Database, utc_now_iso
 from gcs_planner.storage.plans import PlanRecord, PlanRepository
 from gcs_planner.storage.terrains import TerrainRecord, TerrainRepository
@@ -50,6 +53,9 @@ class Service:
     settings: Settings
     job: JobFn
     db: Database = field(init=False)
+    metrics: ServiceMetrics = field(init=False)
+    audit: AuditRepository = field(init=False)
+    tokens: TokenBook = field(init=False)
     plans: PlanRepository = field(init=False)
     terrains: TerrainRepository = field(init=False)
     uploads: UploadRepository = field(init=False)
@@ -62,10 +68,13 @@ class Service:
     submit_lock: threading.Lock = field(init=False, default_factory=threading.Lock)
 
     def __post_init__(self) -> None:
-        self.db = Database(self.settings.database_path)
-        self.plans = PlanRepository(self.db)
+        self.db = Database(self.settings.database)
+        self.metrics = ServiceMetrics()
+        self.tokens = TokenBook(self.settings)
+        self.plans = MeteredPlanRepository(self.db, self.metrics)
         self.terrains = TerrainRepository(self.db)
-        self.uploads = UploadRepository(self.db)
+        self.uploads = MeteredUploadRepository(self.db, self.metrics)
+        self.audit = AuditRepository(self.db)
         self.hub = EventHub()
         self.pool = PlanPool(
             self.plans,
@@ -159,7 +168,7 @@ class Service:
             return self.checker.call(
                 check_scenario,
                 scenario,
-                str(settings.database_path),
+                settings.database,
                 settings.max_grid_cells,
                 settings.max_threats,
             )
@@ -212,7 +221,7 @@ class Service:
         """Queue a stored plan on the worker pool."""
         payload = build_payload(
             request,
-            self.settings.database_path,
+            self.settings.database,
             max_cells=self.settings.max_grid_cells,
             max_threats=self.settings.max_threats,
         )

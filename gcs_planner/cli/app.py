@@ -13,7 +13,19 @@ from collections.abc import Callable, Sequence
 from typing import cast
 
 from gcs_planner import __version__
-from gcs_planner.cli import bench, convert, demo, mock, operate, plan, schema, serve, vehicle
+from gcs_planner.cli import (
+    bench,
+    convert,
+    db,
+    demo,
+    mock,
+    operate,
+    plan,
+    replan,
+    schema,
+    serve,
+    vehicle,
+)
 from gcs_planner.cli.arguments import CliParser, Subparsers
 from gcs_planner.cli.errors import EXIT_BAD_INPUT, EXIT_FAILURE, BadInputError
 
@@ -25,7 +37,9 @@ COMMANDS: tuple[Callable[[Subparsers], None], ...] = (
     vehicle.register,  # upload, download, clear
     mock.register,
     operate.register,  # monitor, command
+    replan.register,
     serve.register,
+    db.register,  # db upgrade, db current
     demo.register,
     bench.register,
     schema.register,

@@ -2,8 +2,8 @@
 
 Plans over the built-in real DEM (USGS Jacksboro, shipped with matplotlib), writes the report,
 the plot, the mission files and the plan's fence and rally files, then starts a mock autopilot
-on loopback, uploads the mission, the fence and the rally points to it over real UDP (each
-verified by read-back) and prints the mission the vehicle read back.
+on loopback, uploads the mission (to PX4 without its home row), the fence and the rally points
+to it over real UDP (each verified by read-back) and prints the mission the vehicle read back.
 """
 
 from __future__ import annotations
@@ -41,6 +41,9 @@ def register(subparsers: Subparsers) -> None:
         choices=AUTOPILOTS,
         default="ardupilot",
         help="the mock autopilot's firmware, and the mission's",
+    )
+    parser.add_argument(
+        "--no-fly", action="store_true", help="stop after the upload (no flight, no re-plan)"
     )
     parser.set_defaults(handler=run)
 
@@ -96,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
 
     print("\n".join(fence_summary(scenario, terrain, result)))
     print("2/3 converting the path into a MAVLink mission, its geofence and rally points")
-    options = MissionOptions(autopilot=args.profile, speed_m_s=12.0)
+    options = MissionOptions(autopilot=args.profile, speed_m_s=12.0, end="land")  # no RTL back
     exports = build_plan_exports(scenario, terrain, result, options)
     for name, text in render_exports(scenario, terrain, result, options, exports).items():
         (out / name).write_text(text, encoding="utf-8", newline="\n")
@@ -115,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     ) as vehicle:
         try:
             with connect(vehicle.connect_url, heartbeat_timeout_s=5.0) as client:
-                uploaded = client.upload(items, progress=UploadBar(sys.stderr))
+                uploaded = client.upload(items, progress=UploadBar(sys.stderr), home_row=True)
                 parts = [
                     (name, client.upload(part, mission_type=mission_type).items_sent)
                     for name, mission_type, part in extra
@@ -129,9 +132,15 @@ def run(args: argparse.Namespace) -> int:
         f"uploaded and verified {uploaded.items_sent} items in {uploaded.duration_s:.3f} s "
         f"(retries {uploaded.retries}; seqs rewritten by the autopilot, not compared: {skipped})"
     )
+    if uploaded.home_row_dropped:
+        print("the home row was not sent: PX4 has no home item, its mission starts at seq 0")
     for name, count in parts:
         print(f"uploaded and verified the {name}: {count} items")
     print("read back from the vehicle:")
     print(read_back_table(uploaded.read_back))
     print(f"the vehicle's stored mission: {state_file}")
-    return EXIT_OK
+    if args.no_fly:
+        return EXIT_OK
+    from gcs_planner.cli.demo_flight import DemoMission, fly_demo
+
+    return fly_demo(DemoMission(out, args.profile, scenario, terrain, result, items, extra))

@@ -102,16 +102,26 @@ def check_vehicle_urls(vehicles: list[VehicleConfig]) -> None:
             raise BadInputError(f"vehicle {vehicle.name}: {exc}") from None
 
 
-def check_database(path: Path) -> None:
-    """Open (or create) the database now, so a bad path is a message, not a startup traceback."""
-    import sqlite3
+def check_database(target: Path | str) -> str:
+    """Open (or create) and upgrade the database now, so a bad path or URL is a message, not a
+    startup traceback. Returns the database's name safe to print (no password)."""
+    from sqlalchemy.exc import SQLAlchemyError
 
-    from gcs_planner.storage.db import Database
+    from gcs_planner.storage.db import Database, DatabaseURLError, describe_error
 
     try:
-        Database(path).create_schema()
-    except (OSError, sqlite3.Error) as exc:
-        raise BadInputError(f"database {path}: {exc}") from None
+        database = Database(target)
+    except DatabaseURLError as exc:
+        raise BadInputError(f"database URL: {exc}") from None
+    try:
+        database.create_schema()
+    except OSError as exc:
+        raise BadInputError(f"database {database.name}: {exc}") from None
+    except SQLAlchemyError as exc:
+        raise BadInputError(f"database {database.name}: {describe_error(exc)}") from None
+    finally:
+        database.dispose()
+    return database.name
 
 
 def bind_listener(host: str, port: int) -> socket.socket:
@@ -136,7 +146,14 @@ def bind_listener(host: str, port: int) -> socket.socket:
 
 def run(args: argparse.Namespace) -> int:
     settings = settings_from_args(args)
-    check_database(settings.database_path)
+    database_name = check_database(settings.database)
+    if settings.tokens_file is not None:
+        from gcs_planner.api.roles import read_tokens_file
+
+        try:
+            read_tokens_file(settings.tokens_file)
+        except ValueError as exc:
+            raise BadInputError(str(exc)) from None
     try:
         listener = bind_listener(args.host, args.port)
     except PortTakenError as exc:
@@ -156,7 +173,7 @@ def run(args: argparse.Namespace) -> int:
         )
         server = uvicorn.Server(config)
         where = f"http://{args.host}:{args.port}"
-        print(f"gcs-planner: serving on {where} (db {settings.database_path})", flush=True)
+        print(f"gcs-planner: serving on {where} (db {database_name})", flush=True)
         server.run(sockets=[listener])
     if not server.started:
         print("gcs-planner: the service did not start (see the log above)", file=sys.stderr)

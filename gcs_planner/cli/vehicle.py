@@ -2,6 +2,10 @@
 
 Exit codes: 0 done (an upload only when the read-back matched), 1 the vehicle or the link
 failed (the cause in one line), 2 bad input. The link modules are imported by the handlers.
+
+A mission file's home row (seq 0) goes to ArduPilot as seq 0 and is not sent to PX4, which has
+no home item; `download` puts a home row back in front of a PX4 mission. `--autopilot` says
+which the vehicle is (default: what its heartbeat says).
 """
 
 from __future__ import annotations
@@ -13,7 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, TypeVar
 
 from gcs_planner.cli.arguments import Subparsers, add_command, choice
-from gcs_planner.cli.choices import MISSION_TYPES
+from gcs_planner.cli.choices import AUTOPILOTS, MISSION_TYPES
 from gcs_planner.cli.errors import EXIT_FAILURE, EXIT_OK, BadInputError
 from gcs_planner.cli.progress import UploadBar
 
@@ -55,6 +59,7 @@ def register(subparsers: Subparsers) -> None:
         "the rally list",
     )
     _link_options(up)
+    _autopilot_option(up)
     up.add_argument("--no-verify", action="store_true", help="skip the read-back comparison")
     up.set_defaults(handler=run_upload)
 
@@ -65,6 +70,7 @@ def register(subparsers: Subparsers) -> None:
         "Read the vehicle's mission (or fence, rally list) and write it as .waypoints or .plan.",
     )
     _link_options(down)
+    _autopilot_option(down)
     down.add_argument(
         "--out", type=Path, required=True, help="file to write (.waypoints or .plan, by extension)"
     )
@@ -108,6 +114,26 @@ def _link_options(parser: argparse.ArgumentParser) -> None:
         default="mission",
         help="which of the vehicle's lists",
     )
+
+
+def _autopilot_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--autopilot",
+        type=choice,
+        choices=("auto", *AUTOPILOTS),
+        default="auto",
+        help="the vehicle's firmware: ardupilot gets the file's home row as seq 0, px4 (no "
+        "home item) the mission without it; auto: as the vehicle's heartbeat says",
+    )
+
+
+def _profile(args: argparse.Namespace, client: MissionClient) -> str | None:
+    """The --autopilot choice (None: from the heartbeat); warns when the heartbeat disagrees."""
+    profile: str | None = None if args.autopilot == "auto" else args.autopilot
+    mismatch = client.profile_mismatch(profile)
+    if mismatch is not None:
+        print(f"gcs-planner: warning: {mismatch} (as --autopilot says)", file=sys.stderr)
+    return profile
 
 
 def _checked(name: str, value: T, ok: Callable[[T], bool], reason: str) -> T:
@@ -201,14 +227,22 @@ def run_upload(args: argparse.Namespace) -> int:
     done: list[str] = []
     try:
         with _open(args) as client:
+            profile = _profile(args, client)
             for name, mission_type, items in parts:
                 result = client.upload(
-                    items, mission_type=mission_type, verify=not args.no_verify, progress=bar
+                    items,
+                    mission_type=mission_type,
+                    verify=not args.no_verify,
+                    progress=bar,
+                    home_row=True,
+                    profile=profile,
                 )
                 done.append(name)
                 skipped = f", seq {list(result.skipped_seqs)} not compared"
                 check = "verified by read-back" if result.verified else "not verified"
                 check += skipped if result.skipped_seqs else ""
+                if result.home_row_dropped:
+                    check += ", the home row not sent (PX4 has no home item)"
                 print(
                     f"{name + ': ' if len(parts) > 1 else ''}uploaded {result.items_sent} items "
                     f"to system {args.target_system} in {result.duration_s:.2f} s "
@@ -237,11 +271,15 @@ def run_download(args: argparse.Namespace) -> int:
         raise BadInputError(f"--out: folder {args.out.parent} does not exist")
     try:
         with _open(args) as client:
-            result = client.download(_mission_type(args))
+            profile = _profile(args, client)
+            result = client.download(_mission_type(args), home_row=True, profile=profile)
+            chosen = client.mission_profile(profile)
     except (MissionLinkError, OSError) as exc:
         return _fail("download", exc, args.connect)
     save_mission_file(args.out, result.items)
-    print(f"downloaded {len(result.items)} items to {args.out} in {result.duration_s:.2f} s")
+    added = args.mission_type == "mission" and chosen is not None and not chosen.home_item_uploaded
+    note = " (a placeholder home row in front: PX4 has no home item)" if added else ""
+    print(f"downloaded {len(result.items)} items to {args.out} in {result.duration_s:.2f} s{note}")
     return EXIT_OK
 
 

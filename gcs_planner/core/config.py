@@ -30,6 +30,9 @@ class VehicleConfig(BaseModel):
     profile: Profile = "ardupilot"
     target_system: int = Field(default=1, ge=1, le=255)
     target_component: int = Field(default=1, ge=0, le=255)
+    time_scale: float = Field(
+        default=1.0, gt=0, le=1000, description="vehicle seconds per wall second (a mock's speed-up)"
+    )
 
 
 class Settings(BaseSettings):
@@ -40,6 +43,13 @@ class Settings(BaseSettings):
     data_dir: Path = DEFAULT_DATA_DIR
     db_path: Path | None = Field(
         default=None, description=f"SQLite database; default <data_dir>/{DB_FILE_NAME}"
+    )
+    database_url: str | None = Field(
+        default=None,
+        description="e.g. postgresql+psycopg://user@host/db; default the SQLite file db_path",
+    )
+    tokens_file: Path | None = Field(
+        default=None, description="named API tokens with roles (TOML/JSON, tokens stored hashed)"
     )
     workers: int = Field(default=1, ge=1, le=64, description="plan worker processes")
     worker_niceness: int = Field(
@@ -67,6 +77,9 @@ class Settings(BaseSettings):
     link_retry_max_s: float = Field(
         default=5.0, gt=0, le=300, description="longest back-off between vehicle link attempts"
     )
+    replan_on_infeasible: Literal["hold", "rtl", "continue"] = Field(
+        default="hold", description="what a re-planned vehicle does when no safe path exists"
+    )
 
     @field_validator("api_token")
     @classmethod
@@ -78,6 +91,11 @@ class Settings(BaseSettings):
     @property
     def database_path(self) -> Path:
         return self.db_path if self.db_path is not None else self.data_dir / DB_FILE_NAME
+
+    @property
+    def database(self) -> str:
+        """What `gcs_planner.storage.db.Database` opens: `database_url`, else the SQLite file."""
+        return self.database_url or str(self.database_path)
 
     def all_vehicles(self) -> list[VehicleConfig]:
         """The configured vehicles: `vehicles`, then those of `vehicles_file`; names unique."""

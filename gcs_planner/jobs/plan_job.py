@@ -33,7 +33,7 @@ PLOT_NAME = "plot.png"
 
 
 def build_payload(
-    request: dict[str, Any], db_path: Path, max_cells: int, max_threats: int
+    request: dict[str, Any], db_path: Path | str, max_cells: int, max_threats: int
 ) -> dict[str, Any]:
     return {
         "request": request,
@@ -55,7 +55,7 @@ def _run(payload: dict[str, Any], progress: ProgressFn) -> JobOutcome:
     scenario = parse_scenario(request["scenario"])
     if isinstance(scenario.terrain, FileTerrain):
         raise ScenarioError("terrain", "a file path is not accepted by the service")
-    terrain = _load_terrain(scenario, Path(payload["db_path"]))
+    terrain = _load_terrain(scenario, payload["db_path"])
     limits = payload["limits"]
     problem = PlanningProblem.from_scenario(
         scenario,
@@ -85,7 +85,7 @@ def _run(payload: dict[str, Any], progress: ProgressFn) -> JobOutcome:
     return JobOutcome(status=status, report=report, artifacts=artifacts)
 
 
-def _load_terrain(scenario: Scenario, db_path: Path) -> Terrain:
+def _load_terrain(scenario: Scenario, db_path: str) -> Terrain:
     terrains = TerrainRepository(Database(db_path))
 
     def lookup(terrain_id: str) -> Terrain:

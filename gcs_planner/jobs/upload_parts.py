@@ -6,11 +6,17 @@ the part that failed (its error prefixed with the part's name; a link that canno
 fails before any part); `readback` is the first part's comparison plus `parts`, one entry per
 part: part, mission_type, status (verified, failed or not_sent), items_sent and the part's own
 ACK, timeout, error and read-back comparison.
+
+The mission's home row (seq 0) is sent as the vehicle's profile wants: the configured
+`VehicleConfig.profile` (a warning is logged when the heartbeat names another autopilot), else
+the heartbeat's; PX4 gets the mission without it, and the read-back is compared with what was
+sent (`items_sent` counts it).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import logging
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -30,6 +36,7 @@ from mission.link import (
 )
 from mission.link.compare import mission_differences
 
+LOG = logging.getLogger(__name__)
 PART_NAMES = ("mission", "fence", "rally")
 PART_EXPORTS = {
     "mission": "mission.waypoints",
@@ -49,6 +56,21 @@ _READERS: dict[str, Callable[[str], list[MissionItem]]] = {
 }
 
 
+def configured_profile(vehicle: VehicleConfig) -> str | None:
+    """The profile a vehicle was configured with; None when it was left to its default (the
+    vehicle's heartbeat then decides whether the mission's home row is sent)."""
+    return vehicle.profile if "profile" in vehicle.model_fields_set else None
+
+
+def warn_on_mismatch(client: MissionClient, vehicle: VehicleConfig) -> str | None:
+    """The configured profile, logging a warning when the vehicle's heartbeat disagrees."""
+    profile = configured_profile(vehicle)
+    mismatch = client.profile_mismatch(profile)
+    if mismatch is not None:
+        LOG.warning("vehicle %r: %s (as configured)", vehicle.name, mismatch)
+    return profile
+
+
 def upload_parts(
     vehicle: VehicleConfig,
     texts: Mapping[str, str],
@@ -62,8 +84,9 @@ def upload_parts(
     outcomes: list[UploadOutcome | None] = [None] * len(parts)
     try:
         with clients(vehicle, timeout_s) as client:
+            profile = warn_on_mismatch(client, vehicle)
             for index, (_, mission_type, items) in enumerate(parts):
-                outcome = _upload_part(client, mission_type, items)
+                outcome = _upload_part(client, mission_type, items, profile)
                 outcomes[index] = outcome
                 if not outcome.verified:
                     break
@@ -74,11 +97,11 @@ def upload_parts(
 
 
 def _upload_part(
-    client: MissionClient, mission_type: int, items: list[MissionItem]
+    client: MissionClient, mission_type: int, items: list[MissionItem], profile: str | None
 ) -> UploadOutcome:
     sent = len(items)
     try:
-        result = client.upload(items, mission_type=mission_type)
+        result = client.upload(items, mission_type=mission_type, home_row=True, profile=profile)
     except MissionTimeoutError as exc:
         return UploadOutcome(verified=False, timed_out=True, error=str(exc), items_sent=sent)
     except MissionAckError as exc:
@@ -92,7 +115,7 @@ def _upload_part(
     except MissionLinkError as exc:
         return UploadOutcome(verified=False, error=str(exc), items_sent=sent)
     skipped = tuple(int(seq) for seq in result.skipped_seqs)
-    differences = mission_differences(items, result.read_back, frozenset(skipped))
+    differences = mission_differences(result.sent, result.read_back, frozenset(skipped))
     matches = result.verified and not differences
     readback = _comparison(matches, result.items_sent, len(result.read_back), skipped, differences)
     error = None if matches else "the read-back differs from the uploaded items"

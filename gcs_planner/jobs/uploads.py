@@ -1,7 +1,8 @@
 """Mission uploads to configured vehicles, in a small thread pool (the work is waiting on a link).
 
-An upload reads the plan's exported `.waypoints` and sends it with the mission protocol client,
-which reads it back; the outcome (ACK code or timeout, read-back comparison) goes to SQLite.
+An upload reads the plan's exported `.waypoints` and sends it with the mission protocol client
+(without its home row to PX4, see `upload_parts`), which reads it back; the outcome (ACK code or
+timeout, read-back comparison with what was sent) goes to SQLite.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 from gcs_planner.core.config import VehicleConfig
-from gcs_planner.jobs.upload_parts import upload_parts
+from gcs_planner.jobs.upload_parts import upload_parts, warn_on_mismatch
 from gcs_planner.storage.uploads import UploadOutcome, UploadRepository
 from gcs_planner.vehicles.clients import MissionClients, connect_directly
 from mission.formats.waypoints import read_waypoints
@@ -113,7 +114,8 @@ def upload_mission(
     sent = len(items)
     try:
         with clients(vehicle, timeout_s) as client:
-            result = client.upload(items)
+            profile = warn_on_mismatch(client, vehicle)
+            result = client.upload(items, home_row=True, profile=profile)
     except MissionTimeoutError as exc:
         return UploadOutcome(verified=False, timed_out=True, error=str(exc), items_sent=sent)
     except MissionAckError as exc:
@@ -129,7 +131,7 @@ def upload_mission(
     except MissionLinkError as exc:
         return UploadOutcome(verified=False, error=str(exc), items_sent=sent)
     skipped = tuple(int(seq) for seq in result.skipped_seqs)
-    differences = mission_differences(items, result.read_back, frozenset(skipped))
+    differences = mission_differences(result.sent, result.read_back, frozenset(skipped))
     matches = result.verified and not differences
     readback = _readback(matches, result.items_sent, len(result.read_back), skipped, differences)
     return UploadOutcome(

@@ -227,6 +227,7 @@ def plan(
         kept,
         runtime_s=first.runtime_s + refined.runtime_s,
         evaluations=first.evaluations + refined.evaluations,
+        cost_eval_s=first.cost_eval_s + refined.cost_eval_s,
         attempts=[_attempt(first, reason), _attempt(refined)],
     )
 
@@ -282,6 +283,22 @@ def _initial_seeds(
     return seeds
 
 
+class _TimedCost:
+    """The swarm's cost, timing its calls: `PlanResult.cost_eval_s` is what benchmarks read to
+    split a run into cost evaluation and everything else."""
+
+    def __init__(self, cost: PathCost) -> None:
+        self.cost = cost
+        self.seconds = 0.0
+
+    def __call__(self, positions: FloatArray) -> FloatArray:
+        started = time.perf_counter()
+        try:
+            return self.cost(positions)
+        finally:
+            self.seconds += time.perf_counter() - started
+
+
 def _plan_once(
     problem: PlanningProblem,
     options: PlanOptions,
@@ -296,8 +313,9 @@ def _plan_once(
     cost = _path_cost(problem, options, order)
     if options.clearance == "auto" and envelope_rejects_flying_seeds(problem, cost, seeds):
         cost = _path_cost(problem, options, order, "exact")
+    timed_cost = _TimedCost(cost)
     outcome = run_swarm(
-        cost,
+        timed_cost,
         cost.lower,
         cost.upper,
         ALGORITHMS[options.algorithm](settings),
@@ -336,6 +354,7 @@ def _plan_once(
         nodes=options.nodes,
         seeded=seeds is not None,
         evaluations=outcome.evaluations,
+        cost_eval_s=timed_cost.seconds,
         parameters=_parameters(options, settings, cost, seeded=seeds is not None),
     )
 

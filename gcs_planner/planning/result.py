@@ -100,6 +100,7 @@ class PlanResult:
     nodes: int = 0
     seeded: bool = False
     evaluations: int = 0
+    cost_eval_s: float = 0.0  # wall time inside the swarm's cost calls
     parameters: dict[str, Any] = field(default_factory=dict)
     attempts: list[PlanAttempt] = field(default_factory=list)
 

@@ -36,13 +36,15 @@ def map_mission(
     frame: LocalFrame,
     home: tuple[float, float, float],
     ground_at: Callable[[float, float], float],
+    home_item: bool = True,
 ) -> FlownMission:
-    """`home` is (lat_deg, lon_deg, alt_amsl_m); `ground_at(x_m, y_m)` the terrain AMSL."""
+    """`home` is (lat_deg, lon_deg, alt_amsl_m); `ground_at(x_m, y_m)` the terrain AMSL;
+    `home_item`: seq 0 is the home row (ArduPilot), not an item to fly."""
     route: list[RoutePoint] = []
     speed: float | None = None
     end = "none"
     last_alt = home[2]
-    for item in items:
+    for item in items[1:] if home_item else items:
         if item.command == CHANGE_SPEED and item.param2 > 0:
             speed = float(item.param2)
         if item.command == RTL:

@@ -1,1 +1,2 @@
-"""SQLite persistence for the service: plans, artifacts, terrains and uploads (sqlite3, WAL)."""
+"""Persistence for the service (SQLAlchemy 2 Core on SQLite or PostgreSQL, Alembic migrations):
+plans, artifacts, terrains, uploads and the audit trail."""

@@ -44,9 +44,17 @@ def database_url(target: Path | str) -> URL:
     if url.get_backend_name() not in SUPPORTED_BACKENDS:
         backend = url.get_backend_name()
         raise DatabaseURLError(f"unsupported database {backend!r}: use sqlite or postgresql")
-    if url.get_backend_name() == "postgresql" and url.get_driver_name() != "psycopg":
+    if url.get_backend_name() == "postgresql" and url.drivername != "postgresql+psycopg":
         url = url.set(drivername="postgresql+psycopg")  # psycopg 3 is the one driver shipped
     return url
+
+
+def describe_error(exc: SQLAlchemyError) -> str:
+    """The driver's own first line ("unable to open database file", "connection refused"),
+    without SQLAlchemy's SQL echo and parameters."""
+    original = getattr(exc, "orig", None)
+    text = str(original if original is not None else exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
 
 
 def _sqlite_pragmas(dbapi_connection: Any, _record: Any) -> None:
@@ -68,7 +76,14 @@ class Database:
         self._engine: Engine | None = None
 
     def __repr__(self) -> str:
-        return f"Database({self.url.render_as_string(hide_password=True)!r})"
+        return f"Database({self.name!r})"
+
+    @property
+    def name(self) -> str:
+        """The SQLite file, or the URL without its password: safe to print and log."""
+        if self.path is not None:
+            return str(self.path)
+        return self.url.render_as_string(hide_password=True)
 
     @property
     def engine(self) -> Engine:
@@ -104,6 +119,21 @@ class Database:
         """One transaction: commits when the block ends without an error, rolls back otherwise."""
         with self.engine.begin() as conn:
             yield conn
+
+    def fetch_blob(self, statement: sa.Select[bytes]) -> bytes | None:
+        """The one binary value `statement` selects, or None. On PostgreSQL the result comes in
+        psycopg's binary format: a 32 MB terrain then reads about 3 times faster than as text."""
+        if self.is_sqlite:
+            with self.connect() as conn:
+                value = conn.execute(statement).scalar_one_or_none()
+            return None if value is None else bytes(value)
+        compiled = statement.compile(dialect=self.engine.dialect)
+        with self.engine.connect() as conn:
+            driver = conn.connection.driver_connection
+            with driver.cursor(binary=True) as cursor:  # type: ignore[union-attr]
+                row = cursor.execute(str(compiled), compiled.params).fetchone()
+            conn.rollback()
+        return None if row is None or row[0] is None else bytes(row[0])
 
     def journal_mode(self) -> str:
         with self.engine.connect() as conn:

@@ -50,6 +50,9 @@ def upgrade(db: Database, revision: str = "head") -> None:
 
 
 def current_revision(db: Database) -> str | None:
-    """The database's schema revision; None for an empty database or one never migrated."""
+    """The database's schema revision; None for an empty database or one never migrated (a
+    SQLite file that does not exist is not created)."""
+    if db.path is not None and not db.path.exists():
+        return None
     with db.engine.connect() as conn:
         return MigrationContext.configure(conn).get_current_revision()

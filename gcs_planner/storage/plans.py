@@ -1,4 +1,4 @@
-"""Plans and their artifacts (exports, plot) in SQLite, with the status transitions of a plan job.
+"""Plans and their artifacts (exports, plot), with the status transitions of a plan job.
 
 Statuses (`JobStatus`): `queued` -> `running` -> one of `feasible`, `infeasible`, `failed`,
 `cancelled`; a plan whose worker died goes back to `queued` once. Every transition is a guarded
@@ -9,15 +9,19 @@ from __future__ import annotations
 
 import json
 import math
-import sqlite3
 from dataclasses import dataclass
 from typing import Any
+
+import sqlalchemy as sa
+from sqlalchemy.engine import Connection, RowMapping
 
 from gcs_planner.jobs.status import ACTIVE_STATUSES, JobStatus
 from gcs_planner.jobs.status import FINAL_STATUSES as FINAL_STATUSES  # re-exported for the API
 from gcs_planner.storage.db import Database, utc_now_iso
+from gcs_planner.storage.schema import plan_artifacts, plans
 
 INTERRUPTED_REASON = "interrupted: the server stopped while this plan was running"
+ACTIVE = tuple(status.value for status in ACTIVE_STATUSES)
 
 
 @dataclass(frozen=True)
@@ -63,72 +67,88 @@ class PlanRepository:
         now = utc_now_iso()
         with self.db.connect() as conn:
             conn.execute(
-                "INSERT INTO plans (id, created_at, updated_at, status, request_json)"
-                " VALUES (?, ?, ?, ?, ?)",
-                (plan_id, now, now, JobStatus.QUEUED, json.dumps(request)),
+                plans.insert().values(
+                    id=plan_id,
+                    created_at=now,
+                    updated_at=now,
+                    status=JobStatus.QUEUED.value,
+                    request_json=json.dumps(request),
+                )
             )
 
     def get(self, plan_id: str) -> PlanRecord | None:
         with self.db.connect() as conn:
-            row = conn.execute("SELECT * FROM plans WHERE id = ?", (plan_id,)).fetchone()
+            row = conn.execute(sa.select(plans).where(plans.c.id == plan_id)).mappings().first()
             if row is None:
                 return None
             names = conn.execute(
-                "SELECT name FROM plan_artifacts WHERE plan_id = ? ORDER BY name", (plan_id,)
-            ).fetchall()
-        return _record(row, tuple(str(name[0]) for name in names))
+                sa.select(plan_artifacts.c.name)
+                .where(plan_artifacts.c.plan_id == plan_id)
+                .order_by(plan_artifacts.c.name)
+            ).scalars()
+            return _record(row, tuple(str(name) for name in names))
 
     def page(self, limit: int, offset: int) -> tuple[list[PlanRecord], int]:
         """Newest first; returns one page and the total count."""
         with self.db.connect() as conn:
-            total = int(conn.execute("SELECT count(*) FROM plans").fetchone()[0])
+            total = int(conn.execute(sa.select(sa.func.count()).select_from(plans)).scalar_one())
             rows = conn.execute(
-                "SELECT * FROM plans ORDER BY seq DESC LIMIT ? OFFSET ?", (limit, offset)
-            ).fetchall()
-        return [_record(row, ()) for row in rows], total
+                sa.select(plans).order_by(plans.c.seq.desc()).limit(limit).offset(offset)
+            ).mappings()
+            return [_record(row, ()) for row in rows], total
 
     def count_active(self) -> int:
+        query = sa.select(sa.func.count()).select_from(plans).where(plans.c.status.in_(ACTIVE))
         with self.db.connect() as conn:
-            row = conn.execute(
-                "SELECT count(*) FROM plans WHERE status IN (?, ?)", ACTIVE_STATUSES
-            ).fetchone()
-        return int(row[0])
+            return int(conn.execute(query).scalar_one())
+
+    def count_by_status(self, statuses: tuple[str, ...]) -> dict[str, int]:
+        """How many plans have each of `statuses` (0 for none)."""
+        query = (
+            sa.select(plans.c.status, sa.func.count())
+            .where(plans.c.status.in_(statuses))
+            .group_by(plans.c.status)
+        )
+        with self.db.connect() as conn:
+            counts = {str(status): int(count) for status, count in conn.execute(query)}
+        return {status: counts.get(status, 0) for status in statuses}
 
     def mark_running(self, plan_id: str) -> bool:
         return self._update(
-            plan_id, "status = ?", (JobStatus.RUNNING,), allowed=(JobStatus.QUEUED,)
+            plan_id, {"status": JobStatus.RUNNING.value}, allowed=(JobStatus.QUEUED.value,)
         )
 
     def requeue(self, plan_id: str) -> bool:
         """Put an active plan back in the queue with its progress reset (its worker died)."""
-        return self._update(
-            plan_id,
-            "status = ?, progress_iteration = 0, progress_of = 0, progress_best_cost = NULL",
-            (JobStatus.QUEUED,),
-            allowed=ACTIVE_STATUSES,
-        )
+        values = {
+            "status": JobStatus.QUEUED.value,
+            "progress_iteration": 0,
+            "progress_of": 0,
+            "progress_best_cost": None,
+        }
+        return self._update(plan_id, values, allowed=ACTIVE)
 
     def update_progress(
         self, plan_id: str, iteration: int, of: int, best_cost: float | None
     ) -> bool:
         """Record a step of an active plan; a step older than the one stored is ignored."""
+        statement = (
+            plans.update()
+            .where(
+                plans.c.id == plan_id,
+                plans.c.status.in_(ACTIVE),
+                plans.c.progress_iteration <= iteration,
+            )
+            .values(
+                status=JobStatus.RUNNING.value,
+                progress_iteration=iteration,
+                progress_of=of,
+                progress_best_cost=_finite_or_none(best_cost),
+                updated_at=utc_now_iso(),
+            )
+        )
         with self.db.connect() as conn:
-            changed = conn.execute(
-                "UPDATE plans SET status = ?, progress_iteration = ?, progress_of = ?,"
-                " progress_best_cost = ?, updated_at = ?"
-                " WHERE id = ? AND status IN (?, ?) AND progress_iteration <= ?",
-                (
-                    JobStatus.RUNNING,
-                    iteration,
-                    of,
-                    _finite_or_none(best_cost),
-                    utc_now_iso(),
-                    plan_id,
-                    *ACTIVE_STATUSES,
-                    iteration,
-                ),
-            ).rowcount
-        return bool(changed)
+            return bool(conn.execute(statement).rowcount)
 
     def finish(
         self,
@@ -139,77 +159,85 @@ class PlanRepository:
         artifacts: dict[str, bytes] | None = None,
     ) -> bool:
         """Move an active plan to a final status, storing its report and artifacts atomically."""
-        if not JobStatus(status).finished:
+        final = JobStatus(status)
+        if not final.finished:
             raise ValueError(f"not a final status: {status}")
         report_json = json.dumps(json_safe(report), allow_nan=False) if report is not None else None
+        statement = (
+            plans.update()
+            .where(plans.c.id == plan_id, plans.c.status.in_(ACTIVE))
+            .values(
+                status=final.value, report_json=report_json, error=error, updated_at=utc_now_iso()
+            )
+        )
         with self.db.connect() as conn:
-            changed = conn.execute(
-                "UPDATE plans SET status = ?, report_json = ?, error = ?, updated_at = ?"
-                " WHERE id = ? AND status IN (?, ?)",
-                (status, report_json, error, utc_now_iso(), plan_id, *ACTIVE_STATUSES),
-            ).rowcount
+            changed = bool(conn.execute(statement).rowcount)
             if changed and artifacts:
-                conn.executemany(
-                    "INSERT OR REPLACE INTO plan_artifacts (plan_id, name, content)"
-                    " VALUES (?, ?, ?)",
-                    [(plan_id, name, content) for name, content in artifacts.items()],
-                )
-        return bool(changed)
+                _replace_artifacts(conn, plan_id, artifacts)
+        return changed
 
     def request_cancel(self, plan_id: str) -> bool:
-        return self._update(plan_id, "cancel_requested = 1", (), allowed=ACTIVE_STATUSES)
+        return self._update(plan_id, {"cancel_requested": True}, allowed=ACTIVE)
 
     def cancel_requested(self, plan_id: str) -> bool:
+        query = sa.select(plans.c.cancel_requested).where(plans.c.id == plan_id)
         with self.db.connect() as conn:
-            row = conn.execute(
-                "SELECT cancel_requested FROM plans WHERE id = ?", (plan_id,)
-            ).fetchone()
-        return row is None or bool(row[0])
+            requested = conn.execute(query).scalar_one_or_none()
+        return requested is None or bool(requested)
 
     def artifact(self, plan_id: str, name: str) -> bytes | None:
-        with self.db.connect() as conn:
-            row = conn.execute(
-                "SELECT content FROM plan_artifacts WHERE plan_id = ? AND name = ?",
-                (plan_id, name),
-            ).fetchone()
-        return None if row is None else bytes(row[0])
+        query = sa.select(plan_artifacts.c.content).where(
+            plan_artifacts.c.plan_id == plan_id, plan_artifacts.c.name == name
+        )
+        return self.db.fetch_blob(query)
 
     def recover_after_restart(self) -> list[PlanRecord]:
         """Fail plans that were running, cancel queued ones asked to; return those to re-queue."""
         now = utc_now_iso()
+        queued = JobStatus.QUEUED.value
         with self.db.connect() as conn:
             conn.execute(
-                "UPDATE plans SET status = ?, error = ?, updated_at = ? WHERE status = ?",
-                (JobStatus.FAILED, INTERRUPTED_REASON, now, JobStatus.RUNNING),
+                plans.update()
+                .where(plans.c.status == JobStatus.RUNNING.value)
+                .values(status=JobStatus.FAILED.value, error=INTERRUPTED_REASON, updated_at=now)
             )
             conn.execute(
-                "UPDATE plans SET status = ?, error = ?, updated_at = ?"
-                " WHERE status = ? AND cancel_requested = 1",
-                (JobStatus.CANCELLED, "cancelled before it started", now, JobStatus.QUEUED),
+                plans.update()
+                .where(plans.c.status == queued, plans.c.cancel_requested.is_(sa.true()))
+                .values(
+                    status=JobStatus.CANCELLED.value,
+                    error="cancelled before it started",
+                    updated_at=now,
+                )
             )
             rows = conn.execute(
-                "SELECT * FROM plans WHERE status = ? ORDER BY seq", (JobStatus.QUEUED,)
-            ).fetchall()
-        return [_record(row, ()) for row in rows]
+                sa.select(plans).where(plans.c.status == queued).order_by(plans.c.seq)
+            ).mappings()
+            return [_record(row, ()) for row in rows]
 
-    def _update(
-        self,
-        plan_id: str,
-        assignments: str,
-        values: tuple[Any, ...],
-        allowed: tuple[JobStatus, ...],
-    ) -> bool:
-        marks = ", ".join("?" for _ in allowed)
+    def _update(self, plan_id: str, values: dict[str, Any], allowed: tuple[str, ...]) -> bool:
+        statement = (
+            plans.update()
+            .where(plans.c.id == plan_id, plans.c.status.in_(allowed))
+            .values(**values, updated_at=utc_now_iso())
+        )
         with self.db.connect() as conn:
-            changed = conn.execute(
-                f"UPDATE plans SET {assignments}, updated_at = ?"
-                f" WHERE id = ? AND status IN ({marks})",
-                (*values, utc_now_iso(), plan_id, *allowed),
-            ).rowcount
-        return bool(changed)
+            return bool(conn.execute(statement).rowcount)
 
 
-def _record(row: sqlite3.Row, artifacts: tuple[str, ...]) -> PlanRecord:
+def _replace_artifacts(conn: Connection, plan_id: str, artifacts: dict[str, bytes]) -> None:
+    conn.execute(
+        plan_artifacts.delete().where(
+            plan_artifacts.c.plan_id == plan_id, plan_artifacts.c.name.in_(list(artifacts))
+        )
+    )
+    conn.execute(
+        plan_artifacts.insert(),
+        [{"plan_id": plan_id, "name": name, "content": data} for name, data in artifacts.items()],
+    )
+
+
+def _record(row: RowMapping, artifacts: tuple[str, ...]) -> PlanRecord:
     return PlanRecord(
         id=row["id"],
         created_at=row["created_at"],

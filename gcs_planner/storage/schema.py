@@ -49,9 +49,7 @@ plans = sa.Table(
 plan_artifacts = sa.Table(
     "plan_artifacts",
     metadata,
-    sa.Column(
-        "plan_id", sa.Text, sa.ForeignKey("plans.id", ondelete="CASCADE"), primary_key=True
-    ),
+    sa.Column("plan_id", sa.Text, sa.ForeignKey("plans.id", ondelete="CASCADE"), primary_key=True),
     sa.Column("name", sa.Text, primary_key=True),
     sa.Column("content", sa.LargeBinary, nullable=False),
 )
@@ -61,9 +59,7 @@ uploads = sa.Table(
     metadata,
     sa.Column("seq", sa.Integer, primary_key=True, autoincrement=True),
     sa.Column("id", sa.Text, nullable=False, unique=True),
-    sa.Column(
-        "plan_id", sa.Text, sa.ForeignKey("plans.id", ondelete="CASCADE"), nullable=False
-    ),
+    sa.Column("plan_id", sa.Text, sa.ForeignKey("plans.id", ondelete="CASCADE"), nullable=False),
     sa.Column("vehicle", sa.Text, nullable=False),
     sa.Column("created_at", sa.Text, nullable=False),
     sa.Column("updated_at", sa.Text, nullable=False),

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
-import sqlite3
 from dataclasses import dataclass
 
+import sqlalchemy as sa
+from sqlalchemy.engine import RowMapping
+
 from gcs_planner.storage.db import Database, utc_now_iso
+from gcs_planner.storage.schema import terrains
 
 
 @dataclass(frozen=True)
@@ -29,6 +32,9 @@ class TerrainFile:
     data: bytes
 
 
+SUMMARY_COLUMNS = [column for column in terrains.c if column.name != "data"]
+
+
 class TerrainRepository:
     def __init__(self, db: Database) -> None:
         self.db = db
@@ -36,43 +42,42 @@ class TerrainRepository:
     def create(self, record: TerrainRecord, data: bytes) -> None:
         with self.db.connect() as conn:
             conn.execute(
-                "INSERT INTO terrains (id, created_at, filename, cell_size_m, rows, cols,"
-                " cell_x_m, cell_y_m, min_m, max_m, data) VALUES (?,?,?,?,?,?,?,?,?,?,?)",
-                (
-                    record.id,
-                    record.created_at or utc_now_iso(),
-                    record.filename,
-                    record.cell_size_m,
-                    record.rows,
-                    record.cols,
-                    record.cell_x_m,
-                    record.cell_y_m,
-                    record.min_m,
-                    record.max_m,
-                    data,
-                ),
+                terrains.insert().values(
+                    id=record.id,
+                    created_at=record.created_at or utc_now_iso(),
+                    filename=record.filename,
+                    cell_size_m=record.cell_size_m,
+                    rows=record.rows,
+                    cols=record.cols,
+                    cell_x_m=record.cell_x_m,
+                    cell_y_m=record.cell_y_m,
+                    min_m=record.min_m,
+                    max_m=record.max_m,
+                    data=data,
+                )
             )
 
     def get(self, terrain_id: str) -> TerrainRecord | None:
+        query = sa.select(*SUMMARY_COLUMNS).where(terrains.c.id == terrain_id)
         with self.db.connect() as conn:
-            row = conn.execute(
-                "SELECT id, created_at, filename, cell_size_m, rows, cols, cell_x_m, cell_y_m,"
-                " min_m, max_m FROM terrains WHERE id = ?",
-                (terrain_id,),
-            ).fetchone()
+            row = conn.execute(query).mappings().first()
         return None if row is None else _record(row)
 
     def file(self, terrain_id: str) -> TerrainFile | None:
+        query = sa.select(terrains.c.filename, terrains.c.cell_size_m).where(
+            terrains.c.id == terrain_id
+        )
         with self.db.connect() as conn:
-            row = conn.execute(
-                "SELECT filename, cell_size_m, data FROM terrains WHERE id = ?", (terrain_id,)
-            ).fetchone()
+            row = conn.execute(query).first()
         if row is None:
             return None
-        return TerrainFile(row["filename"], row["cell_size_m"], bytes(row["data"]))
+        data = self.db.fetch_blob(sa.select(terrains.c.data).where(terrains.c.id == terrain_id))
+        if data is None:  # deleted in between
+            return None
+        return TerrainFile(row.filename, row.cell_size_m, data)
 
 
-def _record(row: sqlite3.Row) -> TerrainRecord:
+def _record(row: RowMapping) -> TerrainRecord:
     return TerrainRecord(
         id=row["id"],
         created_at=row["created_at"],

@@ -4,12 +4,15 @@
 from __future__ import annotations
 
 import json
-import sqlite3
 from dataclasses import dataclass
 from typing import Any
 
+import sqlalchemy as sa
+from sqlalchemy.engine import RowMapping
+
 from gcs_planner.jobs.status import UploadStatus
 from gcs_planner.storage.db import Database, utc_now_iso
+from gcs_planner.storage.schema import uploads
 
 UPLOAD_INTERRUPTED_REASON = "interrupted: the server stopped during the upload"
 
@@ -51,59 +54,81 @@ class UploadRepository:
         now = utc_now_iso()
         with self.db.connect() as conn:
             conn.execute(
-                "INSERT INTO uploads (id, plan_id, vehicle, created_at, updated_at, status)"
-                " VALUES (?, ?, ?, ?, ?, ?)",
-                (upload_id, plan_id, vehicle, now, now, UploadStatus.QUEUED),
+                uploads.insert().values(
+                    id=upload_id,
+                    plan_id=plan_id,
+                    vehicle=vehicle,
+                    created_at=now,
+                    updated_at=now,
+                    status=UploadStatus.QUEUED.value,
+                )
             )
 
     def get(self, upload_id: str) -> UploadRecord | None:
         with self.db.connect() as conn:
-            row = conn.execute("SELECT * FROM uploads WHERE id = ?", (upload_id,)).fetchone()
+            row = (
+                conn.execute(sa.select(uploads).where(uploads.c.id == upload_id)).mappings().first()
+            )
         return None if row is None else _record(row)
 
     def mark_running(self, upload_id: str) -> bool:
+        statement = (
+            uploads.update()
+            .where(uploads.c.id == upload_id, uploads.c.status == UploadStatus.QUEUED.value)
+            .values(status=UploadStatus.RUNNING.value, updated_at=utc_now_iso())
+        )
         with self.db.connect() as conn:
-            changed = conn.execute(
-                "UPDATE uploads SET status = ?, updated_at = ? WHERE id = ? AND status = ?",
-                (UploadStatus.RUNNING, utc_now_iso(), upload_id, UploadStatus.QUEUED),
-            ).rowcount
-        return bool(changed)
+            return bool(conn.execute(statement).rowcount)
 
     def finish(self, upload_id: str, outcome: UploadOutcome) -> None:
         status = UploadStatus.VERIFIED if outcome.verified else UploadStatus.FAILED
-        with self.db.connect() as conn:
-            conn.execute(
-                "UPDATE uploads SET status = ?, ack_code = ?, ack_name = ?, timed_out = ?,"
-                " error = ?, items_sent = ?, readback_json = ?, updated_at = ? WHERE id = ?",
-                (
-                    status,
-                    outcome.ack_code,
-                    outcome.ack_name,
-                    int(outcome.timed_out),
-                    outcome.error,
-                    outcome.items_sent,
-                    json.dumps(outcome.readback) if outcome.readback is not None else None,
-                    utc_now_iso(),
-                    upload_id,
-                ),
+        readback = json.dumps(outcome.readback) if outcome.readback is not None else None
+        statement = (
+            uploads.update()
+            .where(uploads.c.id == upload_id)
+            .values(
+                status=status.value,
+                ack_code=outcome.ack_code,
+                ack_name=outcome.ack_name,
+                timed_out=outcome.timed_out,
+                error=outcome.error,
+                items_sent=outcome.items_sent,
+                readback_json=readback,
+                updated_at=utc_now_iso(),
             )
+        )
+        with self.db.connect() as conn:
+            conn.execute(statement)
+
+    def last_verified(self, vehicle: str, plan_id: str | None = None) -> UploadRecord | None:
+        """The newest verified upload to `vehicle` (of `plan_id` only, when given)."""
+        query = sa.select(uploads).where(
+            uploads.c.vehicle == vehicle, uploads.c.status == UploadStatus.VERIFIED.value
+        )
+        if plan_id is not None:
+            query = query.where(uploads.c.plan_id == plan_id)
+        query = query.order_by(uploads.c.updated_at.desc(), uploads.c.seq.desc()).limit(1)
+        with self.db.connect() as conn:
+            row = conn.execute(query).mappings().first()
+        return None if row is None else _record(row)
 
     def recover_after_restart(self) -> int:
         """Fail uploads that were queued or running when the server stopped; return how many."""
+        unfinished = (UploadStatus.QUEUED.value, UploadStatus.RUNNING.value)
+        statement = (
+            uploads.update()
+            .where(uploads.c.status.in_(unfinished))
+            .values(
+                status=UploadStatus.FAILED.value,
+                error=UPLOAD_INTERRUPTED_REASON,
+                updated_at=utc_now_iso(),
+            )
+        )
         with self.db.connect() as conn:
-            return conn.execute(
-                "UPDATE uploads SET status = ?, error = ?, updated_at = ? WHERE status IN (?, ?)",
-                (
-                    UploadStatus.FAILED,
-                    UPLOAD_INTERRUPTED_REASON,
-                    utc_now_iso(),
-                    UploadStatus.QUEUED,
-                    UploadStatus.RUNNING,
-                ),
-            ).rowcount
+            return int(conn.execute(statement).rowcount)
 
 
-def _record(row: sqlite3.Row) -> UploadRecord:
+def _record(row: RowMapping) -> UploadRecord:
     return UploadRecord(
         id=row["id"],
         plan_id=row["plan_id"],

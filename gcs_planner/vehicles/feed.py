@@ -5,10 +5,11 @@ supervisor a few times a second, so the heartbeat timing out is seen too). Every
 which one of `CHANGE_FIELDS` differs from the one before is kept, numbered, in a bounded history,
 and each subscriber's event loop is woken with `call_soon_threadsafe` (no link thread ever waits
 for a client). `follow()` turns that into a stream: each change in order, and the latest state
-whenever `period_s` passes without an event; because the history and the latest state are updated
-under one lock, a state event never shows a watched field that no change event announced. A
-subscriber that falls more than `HISTORY` changes behind skips the oldest (the next event then
-names every field that differs from what it was sent last).
+(observed by the stream itself first) whenever `period_s` passes without an event; because
+the history and the latest state are updated under one lock, a state event never shows a
+watched field that no change event announced. A subscriber that falls more than `HISTORY`
+changes behind skips the oldest (the next event then names every field that differs from what
+it was sent last).
 """
 
 from __future__ import annotations
@@ -128,18 +129,22 @@ class StateFeed:
 
 
 async def follow(
-    feed: StateFeed, current: Callable[[], VehicleState], period_s: float
+    feed: StateFeed, snapshot: Callable[[], VehicleState], period_s: float
 ) -> AsyncIterator[StreamEvent]:
     """The state now, then every change in order and the latest state whenever `period_s`
-    passes without an event (`current()` stands in while nothing was observed yet)."""
+    passes without an event. Before a state event the stream observes `snapshot()` itself,
+    so it is fresh (and a change it reveals is announced first) even while no link feeds it."""
     loop = asyncio.get_running_loop()
+    feed.observe(snapshot)
     subscription, latest = feed.subscribe()
     try:
-        sent = latest if latest is not None else current()
+        sent = latest if latest is not None else snapshot()
         yield StreamEvent("state", sent, ())
         due_s = loop.time() + period_s
         while True:
             await subscription.wait(due_s - loop.time())
+            if loop.time() >= due_s:
+                feed.observe(snapshot)
             changes, latest = feed.take(subscription)
             for state in changes:
                 changed = changed_fields(sent, state)
@@ -147,7 +152,7 @@ async def follow(
                 sent = state
                 due_s = loop.time() + period_s
             if loop.time() >= due_s:
-                state = latest if latest is not None else current()
+                state = latest if latest is not None else snapshot()
                 changed = changed_fields(sent, state)
                 yield StreamEvent("change" if changed else "state", state, changed)
                 sent = state

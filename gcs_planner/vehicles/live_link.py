@@ -166,6 +166,7 @@ class LiveLink:
 
     def _supervise(self) -> None:
         delay_s = self.backoff.first_s
+        last_reason = ""
         while not self._stop.is_set():
             link = self._open()
             if link is None:
@@ -178,7 +179,9 @@ class LiveLink:
             self._set_link(None, None if self._stop.is_set() else reason)
             if self._stop.is_set():
                 break
-            LOG.info("vehicle %s: %s", self.name, reason)
+            level = logging.DEBUG if reason == last_reason else logging.INFO
+            LOG.log(level, "vehicle %s: %s", self.name, reason)
+            last_reason = reason
             if heard:
                 delay_s = self.backoff.first_s
             if failed:

@@ -1,4 +1,11 @@
-"""`MissionClient`: upload (verified by read-back), download, clear and set current."""
+"""`MissionClient`: upload (verified by read-back), download, clear and set current.
+
+Mission files hold a home row at seq 0 (QGC WPL 110). With `home_row=True` a MISSION upload
+follows the autopilot's profile (`profile`, else the one the vehicle's heartbeat names):
+ArduPilot gets the home row as seq 0 (it answers it with its own home), PX4, which has no home
+item, gets the mission without it, and the read-back is compared with what was sent. A
+download with `home_row=True` puts a home row back in front of a PX4 mission.
+"""
 
 from __future__ import annotations
 
@@ -22,6 +29,7 @@ from mission.link.results import (
 from mission.link.session import Clock, Session
 from mission.link.transport import Transport
 from mission.link.upload import UploadProgress, upload_items
+from mission.profiles import AutopilotProfile, get_profile, profile_of_autopilot
 
 log = logging.getLogger(__name__)
 
@@ -49,15 +57,38 @@ class MissionClient:
     def wait_heartbeat(self, timeout_s: float = 5.0) -> Heartbeat:
         return self.session.wait_heartbeat(timeout_s)
 
+    def mission_profile(
+        self, profile: str | AutopilotProfile | None = None
+    ) -> AutopilotProfile | None:
+        """The profile missions follow: `profile`, else the heartbeat's autopilot (None when
+        it is neither ArduPilot nor PX4: the items then go as they are)."""
+        if profile is not None:
+            return get_profile(profile)
+        return profile_of_autopilot(self.autopilot)
+
+    def profile_mismatch(self, profile: str | AutopilotProfile | None) -> str | None:
+        """A warning when the heartbeat names another autopilot than `profile`; else None."""
+        if profile is None:
+            return None
+        wanted, heard = get_profile(profile), profile_of_autopilot(self.autopilot)
+        if heard is None or heard == wanted:
+            return None
+        return f"the vehicle's heartbeat says {heard.name}, but the mission goes as {wanted.name}"
+
     def upload(
         self,
         items: Sequence[MissionItem],
         mission_type: int = MissionType.MISSION,
         verify: bool = True,
         progress: UploadProgress | None = None,
+        *,
+        home_row: bool = False,
+        profile: str | AutopilotProfile | None = None,
     ) -> UploadResult:
         """Upload `items` (renumbered 0..n-1); with `verify`, read back and compare.
         `progress(requested, total, resends)` follows the transfer (see `mission.link.upload`).
+        `home_row`: seq 0 of `items` is a mission file's home row, sent or dropped as the
+        profile (`mission_profile(profile)`) wants (MISSION uploads only; see the module doc).
 
         An upload whose final ACK never came is always read back: it succeeds only if the
         vehicle holds exactly the items.
@@ -66,9 +97,14 @@ class MissionClient:
         `MissionVerifyError` (the read-back differs) - never returns an unaccepted upload.
         """
         started = self.session.clock()
-        sent, retries, acked = upload_items(
-            self.session, items, mission_type, self.policy, progress
-        )
+        wire = list(items)
+        if home_row and mission_type == MissionType.MISSION:
+            chosen = self.mission_profile(profile)
+            wire = chosen.wire_items(items) if chosen is not None else wire
+        home_dropped = len(wire) < len(items)
+        if home_dropped:
+            log.debug("home row not sent: the autopilot has no home item")
+        sent, retries, acked = upload_items(self.session, wire, mission_type, self.policy, progress)
         if acked and not verify:
             return UploadResult(
                 items_sent=len(sent),
@@ -76,6 +112,8 @@ class MissionClient:
                 retries=retries,
                 duration_s=self.session.clock() - started,
                 verified=False,
+                sent=sent,
+                home_row_dropped=home_dropped,
             )
         back = self.download(mission_type)
         skip = self._rewritten_seqs(mission_type, len(sent))
@@ -90,6 +128,8 @@ class MissionClient:
             verified=True,
             skipped_seqs=tuple(sorted(skip)),
             read_back=back.items,
+            sent=sent,
+            home_row_dropped=home_dropped,
         )
 
     def _rewritten_seqs(self, mission_type: int, count: int) -> frozenset[int]:
@@ -102,9 +142,21 @@ class MissionClient:
             return frozenset({0})
         return frozenset()
 
-    def download(self, mission_type: int = MissionType.MISSION) -> DownloadResult:
+    def download(
+        self,
+        mission_type: int = MissionType.MISSION,
+        *,
+        home_row: bool = False,
+        profile: str | AutopilotProfile | None = None,
+        home: MissionItem | None = None,
+    ) -> DownloadResult:
+        """The vehicle's list of `mission_type`, as it holds it; with `home_row` a MISSION list
+        as a mission file: a PX4 mission gets `home` (else a placeholder) in front."""
         started = self.session.clock()
         items, retries = download_items(self.session, mission_type, self.policy)
+        chosen = self.mission_profile(profile) if home_row else None
+        if chosen is not None and mission_type == MissionType.MISSION:
+            items = chosen.with_home_row(items, home)
         return DownloadResult(
             items=items,
             mission_type=mission_type,

@@ -223,12 +223,22 @@ class MavlinkTransport:
             self._conn.port = None
             self._conn.fd = self._conn.listen.fileno()
 
+    def _raise_if_tcp_server_gone(self) -> None:
+        # pymavlink's tcp: client (without autoreconnect) spins on a socket the server closed.
+        peer = getattr(self._conn, "port", None)
+        if not isinstance(self._conn, mavutil.mavtcp) or peer is None:
+            return
+        readable, _, _ = select.select([peer], [], [], 0)
+        if readable and peer.recv(1, socket.MSG_PEEK) == b"":
+            raise TransportClosedError(f"{self.url}: the vehicle closed the connection")
+
     def recv(self, timeout_s: float) -> Message | None:
         if self._closed:
             raise TransportClosedError(f"{self.url} is closed")
         deadline = time.monotonic() + max(timeout_s, 0.0)
         while True:
             self._drop_dead_tcp_peer()
+            self._raise_if_tcp_server_gone()
             remaining_s = deadline - time.monotonic()
             if remaining_s <= 0:
                 return None

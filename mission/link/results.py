@@ -55,6 +55,8 @@ class UploadResult:
     verified: bool
     skipped_seqs: tuple[int, ...] = ()  # seqs not compared (rewritten by the autopilot)
     read_back: list[MissionItem] = field(default_factory=list)
+    sent: list[MissionItem] = field(default_factory=list)  # as numbered on the wire
+    home_row_dropped: bool = False  # the file's home row was not sent (PX4 has no home item)
 
 
 @dataclass(frozen=True, slots=True)

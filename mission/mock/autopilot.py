@@ -3,7 +3,8 @@
 One thread owns the link: it applies the seeded faults to what arrives and what leaves, feeds
 the `MissionServer`, sends a heartbeat and `MISSION_CURRENT` every second (and at once to a GCS
 it hears from for the first time), and writes the state file after each accepted mission
-upload. Every message handled is logged at debug level.
+upload (a mission file: PX4's, which has no home item, with the vehicle's home row in front).
+Every message handled is logged at debug level.
 """
 
 from __future__ import annotations
@@ -88,7 +89,8 @@ class MockAutopilot:
             on_stored=self._stored,
         )
         if self.state_path is not None:
-            self.server.lists[MissionType.MISSION] = load_state(self.state_path)
+            stored = self.server.from_mission_file(load_state(self.state_path))
+            self.server.lists[MissionType.MISSION] = stored
         self.vehicle = MockVehicle(
             self.profile.name, self.profile.autopilot, self.server, home, time.monotonic(),
             speedup=speedup, cruise_m_s=cruise_m_s, on_sample=self._write_track,
@@ -166,7 +168,7 @@ class MockAutopilot:
         self.uploads_accepted += 1
         self.last_stored_s = time.monotonic()
         if self.state_path is not None and mission_type == MissionType.MISSION:
-            save_state(self.state_path, items)
+            save_state(self.state_path, self.server.as_mission_file(items))
 
     # -- the vehicle loop ---------------------------------------------------------------
 

@@ -11,7 +11,7 @@ import logging
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from mission.items import Frame, MissionItem, MissionType
+from mission.items import Frame, MissionItem, MissionType, renumber
 from mission.link.compare import canonical_frame
 from mission.link.messages import (
     Message,
@@ -104,6 +104,17 @@ class MissionServer:
     @property
     def busy(self) -> bool:
         return self._rx is not None or self._tx is not None
+
+    def as_mission_file(self, items: list[MissionItem]) -> list[MissionItem]:
+        """A stored mission as a mission file (home row at seq 0). PX4 stores no home item (its
+        seq 0 is flown), so its home goes in front; ArduPilot's seq 0 is its home already."""
+        if self.profile.home_at_seq0 or not items:
+            return renumber(items)
+        return renumber([self.home, *items])
+
+    def from_mission_file(self, items: list[MissionItem]) -> list[MissionItem]:
+        """A mission file's items as this vehicle stores them: PX4 without the home row."""
+        return renumber(items if self.profile.home_at_seq0 else items[1:])
 
     def handle(self, msg: Message, now: float) -> list[Message]:
         if self.reject == NO_ANSWER:

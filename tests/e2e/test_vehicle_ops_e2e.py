@@ -26,6 +26,7 @@ from mission.items import MissionItem
 from mission.link.compare import mission_differences
 from mission.mock import MockAutopilot
 from mission.mock.kinematics import distance_m, offset_m
+from mission.profiles import get_profile
 from tests.e2e.support import ServerThread, poll, wait_ready
 from tests.gcs_planner.api.support import free_udp_port, make_settings, plan_body
 from tests.gcs_planner.vehicles.support import EventRecorder, unannounced_changes, wait_for
@@ -34,7 +35,8 @@ from tests.mission.mock.flying import segment_distance_m
 pytestmark = pytest.mark.e2e
 SPEEDUP = 50.0
 FLIGHT_WALL_S = 30.0
-NAV_WAYPOINT, NAV_LAND = 16, 21
+NAV_WAYPOINT, NAV_LAND, NAV_TAKEOFF = 16, 21, 22
+MAV_CMD_NAV_LAST = 95  # MAV_CMD_NAV_* are below it, MAV_CMD_DO_* above
 MISSION_MODE = {"ardupilot": "AUTO", "px4": "MISSION"}
 HOLD_MODES = {"ardupilot": {"BRAKE", "LOITER"}, "px4": {"LOITER"}}
 REFUSALS = {"FAILED", "DENIED", "TEMPORARILY_REJECTED"}
@@ -104,6 +106,7 @@ def test_a_plan_is_uploaded_flown_and_followed_through_the_service(
     assert plan["status"] == "feasible", plan
     items = read_waypoints(client.get(f"/v1/plans/{plan_id}/mission.waypoints").text)
     home = items[0]
+    onboard = get_profile(profile).wire_items(items)  # PX4 gets no home row: it would fly it
 
     # Nothing answers yet: the link is open, the vehicle silent.
     detail = client.get("/v1/vehicles/uav").json()
@@ -124,7 +127,9 @@ def test_a_plan_is_uploaded_flown_and_followed_through_the_service(
         assert response.status_code == 202, response.text
         upload = poll(client, f"/v1/uploads/{response.json()['id']}", {"verified", "failed"})
         assert upload["status"] == "verified", upload
-        assert mission_differences(items, autopilot.mission()) == []
+        assert mission_differences(onboard, autopilot.mission()) == []
+        assert upload["readback"]["items_sent"] == len(onboard)
+        assert autopilot.mission()[profile == "ardupilot"].command == NAV_TAKEOFF
         assert client.get("/v1/vehicles/uav").json()["link"]["opens"] == 1  # the same link
 
         with EventRecorder(str(client.base_url), "/v1/vehicles/uav/events") as recorder:
@@ -143,7 +148,7 @@ def test_a_plan_is_uploaded_flown_and_followed_through_the_service(
 
     # GET followed the flight: every item current in turn, the mission mode, the route.
     seqs = [s["mission"]["current_seq"] for s in samples if s["mission"]["current_seq"]]
-    assert seqs == sorted(seqs) and seqs[-1] == len(items) - 1
+    assert seqs == sorted(seqs) and seqs[-1] == len(onboard) - 1
     assert MISSION_MODE[profile] in {s["mode"] for s in samples}
     flown = [
         (s["position"]["lat_deg"], s["position"]["lon_deg"])
@@ -161,7 +166,8 @@ def test_a_plan_is_uploaded_flown_and_followed_through_the_service(
     modes = [c["mode"] for c in changes if "mode" in c["changed"]]
     assert MISSION_MODE[profile] in modes and HOLD_MODES[profile] & set(modes)
     streamed = {c["mission"]["current_seq"] for c in changes}
-    assert set(range(2, len(items))) <= streamed
+    navigation = {item.seq for item in onboard[1:] if item.command < MAV_CMD_NAV_LAST}
+    assert navigation <= streamed  # DO_ items run at once: the vehicle may skip reporting them
     assert sum(name == "state" for name, _ in events) >= 3
 
     # The track route: the flown positions, oldest first, along the route.

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from gcs_planner.core.config import Settings, VehicleConfig
+from tests.services import api_database_url
 
 WAIT_S = 60.0
 GENTLE_HILLS = {
@@ -106,6 +107,7 @@ def make_settings(tmp_path: Path, **overrides: Any) -> Settings:
         "max_concurrent_jobs": 4,
         "upload_timeout_s": 0.5,
         "vehicles": [VehicleConfig(name="nobody", url=f"udpout:127.0.0.1:{free_udp_port()}")],
+        "database_url": api_database_url(tmp_path),  # None: the SQLite file in tmp_path
     }
     values.update(overrides)
     return Settings(**values)

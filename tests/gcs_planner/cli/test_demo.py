@@ -22,8 +22,15 @@ def test_demo_plans_exports_and_uploads_a_verified_mission(
     out = capsys.readouterr().out
     assert "uploaded and verified" in out
     table = out.split("read back from the vehicle:")[1]
-    assert "   1  NAV_TAKEOFF" in table and "NAV_WAYPOINT" in table  # names, not 22 and 16
+    rows = [row for row in table.splitlines() if row[:4].strip().isdigit()]
+    assert "NAV_TAKEOFF" in table and "NAV_WAYPOINT" in table  # names, not 22 and 16
     assert "GLOBAL_RELATIVE_ALT_INT" in table
+    if profile == "ardupilot":  # seq 0 is its home, the mission starts at seq 1
+        assert rows[1].startswith("   1  NAV_TAKEOFF")
+        assert "home row was not sent" not in out
+    else:  # PX4 has no home item: it would fly one; the take-off is its seq 0
+        assert rows[0].startswith("   0  NAV_TAKEOFF")
+        assert "home row was not sent" in out
 
     report = json.loads((tmp_path / "report.json").read_text())
     assert report["status"] == "feasible" and report["feasible"] is True
@@ -33,8 +40,10 @@ def test_demo_plans_exports_and_uploads_a_verified_mission(
     exported = read_waypoints((tmp_path / "mission.waypoints").read_text())
     stored = read_waypoints((tmp_path / "vehicle.waypoints").read_text())
     assert len(stored) == len(exported) > 3
-    # seq 0 is home, which the vehicle keeps as its own; every other item must be identical.
+    # seq 0 is home, which the vehicle keeps as its own (PX4's state file has it in front of
+    # the mission it holds); every other item must be identical.
     assert stored[1:] == exported[1:]
+    assert len(rows) == len(exported) - (profile == "px4")
 
     # The plan's fence and rally points: files MAVProxy loads, the .plan QGC shows, the vehicle.
     fence = fence_from_items(read_fence_waypoints((tmp_path / "fence.waypoints").read_text()))

@@ -14,9 +14,11 @@ import pytest
 
 from gcs_planner.cli.main import main
 from mission.formats import load_mission_file, write_waypoints
-from mission.items import Frame, MissionItem, MissionType
+from mission.items import Command, Frame, MissionItem, MissionType, renumber
 from mission.link.compare import mission_differences
 from mission.mock import NO_ANSWER, MockAutopilot
+from mission.mock.autopilot import DEFAULT_HOME
+from mission.profiles import PLACEHOLDER_HOME
 
 CLI = [sys.executable, "-m", "gcs_planner"]
 
@@ -60,7 +62,7 @@ def test_upload_of_a_plan_file_over_tcp(tmp_path: Path) -> None:
     plan = save_mission_file(tmp_path / "m.plan", mission())
     with MockAutopilot("tcpin:127.0.0.1:0", profile="px4") as autopilot:
         assert main(["upload", str(plan), "--connect", autopilot.connect_url]) == 0
-        assert mission_differences(mission(), autopilot.mission()) == []
+        assert mission_differences(mission()[1:], autopilot.mission()) == []  # no home to PX4
 
 
 @pytest.mark.parametrize(
@@ -162,7 +164,9 @@ def test_mock_autopilot_command_prints_its_address_keeps_state_and_stops_on_sigt
             assert "listening on udpin:127.0.0.1:" in line
             url = line.split("connect with ")[1].rstrip(")\n")
             assert main(["upload", str(mission_file), "--connect", url]) == 0
-            assert load_mission_file(state) == mission()
+            # PX4 holds the mission without the home row; its state file has its own in front.
+            stored = load_mission_file(state)
+            assert stored[0] == MissionItem.home(*DEFAULT_HOME) and stored[1:] == mission()[1:]
             assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
         finally:
             proc.send_signal(signal.SIGTERM)
@@ -175,10 +179,10 @@ def test_mock_loads_its_state_file_at_start(tmp_path: Path) -> None:
     state = tmp_path / "vehicle.waypoints"
     state.write_text(write_waypoints(mission(4)))
     with MockAutopilot("udpin:127.0.0.1:0", profile="px4", state_path=state) as autopilot:
-        assert autopilot.mission() == mission(4)
+        assert autopilot.mission() == renumber(mission(4)[1:])  # PX4 stores no home item
         out = tmp_path / "back.waypoints"
         assert main(["download", "--connect", autopilot.connect_url, "--out", str(out)]) == 0
-    assert mission_differences(mission(4), load_mission_file(out)) == []
+    assert mission_differences(mission(4), load_mission_file(out), frozenset({0})) == []
 
 
 def test_fence_upload_goes_to_the_fence_list(tmp_path: Path) -> None:
@@ -272,3 +276,86 @@ def test_two_mock_processes_cannot_share_a_port(tmp_path: Path) -> None:
         finally:
             proc.send_signal(signal.SIGTERM)
             proc.communicate(timeout=10)
+
+
+def demo_mission(profile: str) -> list[MissionItem]:
+    """What `plan`/`demo` export: the builder's home row, take-off, speed, waypoints, RTL."""
+    import numpy as np
+
+    from mission.builder import build_mission
+    from mission.options import MissionOptions
+
+    path = np.column_stack([np.linspace(0.0, 1500.0, 31), np.zeros(31), np.full(31, 250.0)])
+    options = MissionOptions(autopilot=profile, speed_m_s=12.0)
+    lat_deg, lon_deg, _ = DEFAULT_HOME
+    built = build_mission(path, lat_deg, lon_deg, lambda x, y: x * 0 + 100.0, None, options)
+    return built.items
+
+
+@pytest.mark.parametrize("profile", ["ardupilot", "px4"])
+def test_upload_of_a_demo_mission_sends_the_home_row_only_to_ardupilot(
+    profile: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    items = demo_mission(profile)
+    assert items[0].frame == Frame.GLOBAL and items[1].command == Command.NAV_TAKEOFF
+    path = tmp_path / "demo.waypoints"
+    path.write_text(write_waypoints(items))
+    with MockAutopilot("udpin:127.0.0.1:0", profile=profile) as autopilot:
+        assert main(["upload", str(path), "--connect", autopilot.connect_url]) == 0
+        stored = autopilot.mission()
+    out = capsys.readouterr().out
+    assert "verified by read-back" in out
+    if profile == "ardupilot":
+        assert stored == items and f"uploaded {len(items)} items" in out
+    else:
+        assert stored[0].command == Command.NAV_TAKEOFF  # the take-off is the first item flown
+        assert mission_differences(renumber(items[1:]), stored) == []
+        assert f"uploaded {len(items) - 1} items" in out and "home row not sent" in out
+
+
+def test_autopilot_option_overrides_the_heartbeat_with_a_warning(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    items = demo_mission("ardupilot")
+    path = tmp_path / "demo.waypoints"
+    path.write_text(write_waypoints(items))
+    with MockAutopilot("udpin:127.0.0.1:0", profile="px4") as autopilot:
+        url = autopilot.connect_url
+        assert main(["upload", str(path), "--connect", url, "--autopilot", "ArduPilot"]) == 0
+        assert mission_differences(items, autopilot.mission()) == []  # as told: home row too
+        assert "warning: the vehicle's heartbeat says px4" in capsys.readouterr().err
+        assert main(["upload", str(path), "--connect", url, "--autopilot", "px4"]) == 0
+        assert autopilot.mission()[0].command == Command.NAV_TAKEOFF
+        assert "warning" not in capsys.readouterr().err
+
+
+def test_unknown_autopilot_option_exits_2(
+    mission_file: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = ["upload", str(mission_file), "--connect", "udpout:127.0.0.1:9", "--autopilot", "apm"]
+    with pytest.raises(SystemExit) as exited:  # argparse's own exit for a bad choice
+        main(argv)
+    assert exited.value.code == 2
+    err = capsys.readouterr().err
+    assert "--autopilot: invalid choice: 'apm'" in err and "Traceback" not in err
+
+
+def test_download_from_px4_writes_a_valid_waypoints_file_with_a_home_row(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    items = demo_mission("px4")
+    path = tmp_path / "demo.waypoints"
+    path.write_text(write_waypoints(items))
+    out = tmp_path / "back.waypoints"
+    with MockAutopilot("udpin:127.0.0.1:0", profile="px4") as autopilot:
+        url = autopilot.connect_url
+        assert main(["upload", str(path), "--connect", url]) == 0
+        assert main(["download", "--connect", url, "--out", str(out)]) == 0
+        assert "placeholder home row" in capsys.readouterr().out
+        back = load_mission_file(out)
+        assert back[0] == PLACEHOLDER_HOME and back[1].command == Command.NAV_TAKEOFF
+        assert mission_differences(items, back, frozenset({0})) == []
+        # Uploading the downloaded file again gives the vehicle the same mission.
+        before = autopilot.mission()
+        assert main(["upload", str(out), "--connect", url]) == 0
+        assert autopilot.mission() == before

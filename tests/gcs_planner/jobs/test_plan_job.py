@@ -16,7 +16,8 @@ from gcs_planner.storage.terrains import TerrainRecord, TerrainRepository
 from mission.formats.waypoints import read_waypoints
 from tests.gcs_planner.api.support import plan_body, scenario
 
-EXPORTS = {"mission.waypoints", "mission.plan", "path.geojson", "path.kml"}
+# fence.waypoints: every feasible plan has a fence; no rally.waypoints: no rally points here.
+EXPORTS = {"mission.waypoints", "mission.plan", "path.geojson", "path.kml", "fence.waypoints"}
 
 
 def payload(tmp_path: Path, **overrides: Any) -> dict[str, Any]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -16,10 +17,11 @@ FEASIBLE, FAILED, CANCELLED = JobStatus.FEASIBLE, JobStatus.FAILED, JobStatus.CA
 
 
 @pytest.fixture
-def plans(tmp_path: Path) -> PlanRepository:
-    db = Database(tmp_path / "sub" / "plans.sqlite3")
+def plans(database_url: str) -> Iterator[PlanRepository]:
+    db = Database(database_url)
     db.create_schema()
-    return PlanRepository(db)
+    yield PlanRepository(db)
+    db.dispose()
 
 
 def test_schema_is_in_wal_mode_and_folder_created(tmp_path: Path) -> None:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pathlib import Path
+from collections.abc import Iterator
 
 import pytest
 
@@ -18,11 +18,12 @@ from gcs_planner.storage.uploads import (
 
 
 @pytest.fixture
-def db(tmp_path: Path) -> Database:
-    database = Database(tmp_path / "db.sqlite3")
+def db(database_url: str) -> Iterator[Database]:
+    database = Database(database_url)
     database.create_schema()
     PlanRepository(database).create("plan", {})
-    return database
+    yield database
+    database.dispose()
 
 
 def test_upload_lifecycle_keeps_the_readback(db: Database) -> None:

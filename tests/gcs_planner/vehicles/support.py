@@ -166,10 +166,10 @@ class SerialBridge:
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
             sock.connect(self.udp_address)
             while not self._stop.is_set():
-                readable, _, _ = select.select([self._master, sock], [], [], 0.1)
+                readable, _, _ = select.select([self._master, sock.fileno()], [], [], 0.1)
                 for source in readable:
                     try:
-                        if source is sock:
+                        if source == sock.fileno():
                             os.write(self._master, sock.recv(65536))
                         else:
                             sock.send(os.read(self._master, 65536))

@@ -1,0 +1,120 @@
+"""A real `gcs-planner serve` process and Debian's Chromium driven by Playwright.
+
+Chromium comes from apt (`apt-get install -y chromium`, done here when `/usr/bin/chromium` is
+missing), never from `playwright install`."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+
+import httpx
+import pytest
+
+from tests.gcs_planner.api.support import free_tcp_port
+
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+APT_TIMEOUT_S = 900
+START_TIMEOUT_S = 60.0
+REPO = Path(__file__).resolve().parents[2]
+
+
+def ensure_chromium() -> Path:
+    """Debian's Chromium, installed with apt-get when missing (root or passwordless sudo)."""
+    if CHROMIUM.exists():
+        return CHROMIUM
+    apt = shutil.which("apt-get")
+    if apt is None:
+        pytest.fail("no /usr/bin/chromium and no apt-get to install it")
+    prefix = [] if os.geteuid() == 0 else ["sudo", "-n"]
+    env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
+    for command in ([apt, "update"], [apt, "install", "-y", "chromium"]):
+        subprocess.run([*prefix, *command], check=True, env=env, timeout=APT_TIMEOUT_S)
+    if not CHROMIUM.exists():
+        pytest.fail("apt-get install chromium did not provide /usr/bin/chromium")
+    return CHROMIUM
+
+
+@contextmanager
+def serve(db: Path, token: str | None = None, extra_args: Sequence[str] = ()) -> Iterator[str]:
+    """`gcs-planner serve` in its own process group on a free loopback port; its base URL."""
+    port = free_tcp_port()
+    env = {**os.environ}
+    env.pop("GCS_PLANNER_API_TOKEN", None)
+    if token is not None:
+        env["GCS_PLANNER_API_TOKEN"] = token
+    command = [sys.executable, "-m", "gcs_planner", "serve", "--port", str(port), "--db", str(db)]
+    process = subprocess.Popen(
+        [*command, "--workers", "1", "--log-level", "warning", *extra_args],
+        cwd=REPO,
+        env=env,
+        start_new_session=True,
+    )
+    base_url = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + START_TIMEOUT_S
+        while True:
+            try:
+                if httpx.get(f"{base_url}/readyz", timeout=5.0).status_code == 200:
+                    break
+            except httpx.TransportError:
+                pass
+            if time.monotonic() > deadline or process.poll() is not None:
+                raise RuntimeError("gcs-planner serve did not become ready")
+            time.sleep(0.1)
+        yield base_url
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGTERM)
+            try:
+                process.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                os.killpg(process.pid, signal.SIGKILL)
+        process.wait(timeout=30)
+
+
+@contextmanager
+def mock_vehicle(home: str, speedup: float = 20.0) -> Iterator[str]:
+    """`gcs-planner mock-autopilot` on a free loopback UDP port; the URL the service dials."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = int(probe.getsockname()[1])
+    command = [sys.executable, "-m", "gcs_planner", "mock-autopilot"]
+    process = subprocess.Popen(
+        [
+            *command,
+            "--listen",
+            f"udpin:127.0.0.1:{port}",
+            "--home",
+            home,
+            "--speedup",
+            str(speedup),
+        ],
+        cwd=REPO,
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+    )
+    try:
+        yield f"udpout:127.0.0.1:{port}"
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGTERM)
+        process.wait(timeout=30)
