@@ -78,6 +78,12 @@ class AutopilotProfile:
 
     def check_items(self, items: Sequence[MissionItem]) -> None:
         """Raise MissionRuleError if the autopilot would refuse the items (home at seq 0)."""
+        problems = self.problems(items)
+        if problems:
+            raise MissionRuleError(self.name, problems)
+
+    def problems(self, items: Sequence[MissionItem]) -> list[str]:
+        """What the autopilot would refuse in the items (home at seq 0); empty when nothing."""
         problems: list[str] = []
         if not items:
             problems.append("the mission is empty (no home item at seq 0)")
@@ -107,8 +113,7 @@ class AutopilotProfile:
             ):
                 name = command_name(item.command)
                 problems.append(f"seq {seq}: {name} in frame MISSION is refused")
-        if problems:
-            raise MissionRuleError(self.name, problems)
+        return problems
 
     def wire_items(self, items: Sequence[MissionItem]) -> list[MissionItem]:
         """The items of a mission file (home at seq 0) to upload, renumbered: as they are for

@@ -22,6 +22,7 @@ from gcs_planner.api.routes import (
     health,
     hillshade,
     plans,
+    replans,
     terrains,
     uploads,
     vehicles,
@@ -57,6 +58,7 @@ def create_app(settings: Settings | None = None, job: JobFn = run_plan_job) -> F
     app.state.service = service
     install_error_handlers(app)
     routers = [module.router for module in (health, terrains, plans, exports, uploads, vehicles)]
+    routers.append(replans.router)
     routers += [hillshade.router, web.router]  # the operator's page and its map layer
     routers += [audit.router, metrics.router]
     for router in routers:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
@@ -311,7 +311,7 @@ class ReplanCreate(_Create):
 
     vehicle: str = Field(min_length=1, max_length=64)
     add_threats: list[Threat] = Field(default_factory=list, max_length=1000)
-    remove_threats: list[int] = Field(
+    remove_threats: list[Annotated[int, Field(ge=0)]] = Field(
         default_factory=list, max_length=1000, description="indices of the plan's threats"
     )
     upload: bool = Field(default=True, description="replace the vehicle's mission in flight")

@@ -73,9 +73,9 @@ WRITE_ROUTES = (
     _route("POST", "/v1/plans", "plan.create", Role.PLANNER),
     _route("DELETE", "/v1/plans/{plan_id}", "plan.cancel", Role.PLANNER),
     _route("POST", "/v1/plans/{plan_id}/uploads", "upload.create", Role.OPERATOR),
-    _route("POST", "/v1/plans/{plan_id}/replan", "plan.replan", Role.OPERATOR),
+    _route("POST", "/v1/plans/{plan_id}/replans", "plan.replan", Role.OPERATOR),
     _route("POST", "/v1/vehicles/{name}/commands", "vehicle.command", Role.OPERATOR),
-    _route("POST", "/v1/vehicles/{name}/replan", "vehicle.replan", Role.OPERATOR),
+    _route("POST", "/v1/vehicles/{name}/threats", "vehicle.threats", Role.OPERATOR),
 )
 UNLISTED_WRITE = "write"  # a write route not listed above needs the strongest role
 

@@ -32,12 +32,14 @@ from gcs_planner.jobs.pool import PlanPool
 from gcs_planner.jobs.status import JobStatus
 from gcs_planner.jobs.uploads import UploadRunner
 from gcs_planner.jobs.worker import JobFn
+from gcs_planner.replan.policy import InfeasiblePolicy
 from gcs_planner.storage.audit import AuditRepository
 from gcs_planner.storage.db import Database, utc_now_iso
 from gcs_planner.storage.plans import PlanRecord, PlanRepository
 from gcs_planner.storage.terrains import TerrainRecord, TerrainRepository
 from gcs_planner.storage.uploads import UploadRepository
 from gcs_planner.vehicles.links import LinkOptions, VehicleLinks
+from gcs_planner.vehicles.replans import ReplanRunner
 
 LOG = logging.getLogger(__name__)
 CHECKER_BASE_BYTES = 512 << 20  # the helper's interpreter, numpy and tifffile, with room
@@ -65,6 +67,7 @@ class Service:
     vehicles: dict[str, VehicleConfig] = field(init=False)
     links: VehicleLinks = field(init=False)  # one live link per vehicle, for the service's run
     checker: IsolatedRunner = field(init=False)
+    replans: ReplanRunner = field(init=False)  # re-plans of flying vehicles, in threads
     submit_lock: threading.Lock = field(init=False, default_factory=threading.Lock)
 
     def __post_init__(self) -> None:
@@ -91,6 +94,13 @@ class Service:
             self.settings.upload_timeout_s,
             clients=self.links.mission_client,  # uploads share each vehicle's live link
         )
+        self.replans = ReplanRunner(
+            self.plans,
+            self.uploads,
+            self.terrains,
+            self.hub,
+            InfeasiblePolicy(self.settings.replan_on_infeasible),
+        )
         memory_bytes = (
             CHECKER_BASE_BYTES
             + CHECKER_BYTES_PER_CELL * self.settings.max_grid_cells
@@ -102,7 +112,7 @@ class Service:
         """Open the database, settle what a previous run left unfinished, start the workers."""
         self.db.create_schema()
         self.links.start()
-        requeue = self.plans.recover_after_restart()
+        requeue = self.replans.settle_after_restart(self.plans.recover_after_restart())
         failed_uploads = self.uploads.recover_after_restart()
         self.pool.start()
         self.checker.start()
@@ -114,6 +124,7 @@ class Service:
     def stop(self) -> None:
         self.pool.stop()
         self.uploader.stop()
+        self.replans.stop()
         self.links.stop()
         self.checker.stop()
 

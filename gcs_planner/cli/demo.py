@@ -4,6 +4,9 @@ Plans over the built-in real DEM (USGS Jacksboro, shipped with matplotlib), writ
 the plot, the mission files and the plan's fence and rally files, then starts a mock autopilot
 on loopback, uploads the mission (to PX4 without its home row), the fence and the rally points
 to it over real UDP (each verified by read-back) and prints the mission the vehicle read back.
+Then (unless `--no-fly`) a flying mock takes the mission at a speed-up, is armed and started, and
+halfway a threat pops up on the path ahead: the vehicle is re-planned and re-routed in the air
+(`demo_flight.py`), and `flight.png` / `flight.csv` show what it flew.
 """
 
 from __future__ import annotations

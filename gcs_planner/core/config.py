@@ -31,7 +31,7 @@ class VehicleConfig(BaseModel):
     target_system: int = Field(default=1, ge=1, le=255)
     target_component: int = Field(default=1, ge=0, le=255)
     time_scale: float = Field(
-        default=1.0, gt=0, le=1000, description="vehicle seconds per wall second (a mock's speed-up)"
+        default=1.0, gt=0, le=1000, description="vehicle seconds per wall second (a mock: speed-up)"
     )
 
 

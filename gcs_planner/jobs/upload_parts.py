@@ -110,14 +110,16 @@ def _upload_part(
             verified=False, ack_code=exc.ack_code, ack_name=name, error=str(exc), items_sent=sent
         )
     except MissionVerifyError as exc:
-        readback = _comparison(False, sent, None, (), exc.mismatches)
+        readback = readback_comparison(False, sent, None, (), exc.mismatches)
         return UploadOutcome(verified=False, error=str(exc), items_sent=sent, readback=readback)
     except MissionLinkError as exc:
         return UploadOutcome(verified=False, error=str(exc), items_sent=sent)
     skipped = tuple(int(seq) for seq in result.skipped_seqs)
     differences = mission_differences(result.sent, result.read_back, frozenset(skipped))
     matches = result.verified and not differences
-    readback = _comparison(matches, result.items_sent, len(result.read_back), skipped, differences)
+    readback = readback_comparison(
+        matches, result.items_sent, len(result.read_back), skipped, differences
+    )
     error = None if matches else "the read-back differs from the uploaded items"
     return UploadOutcome(
         verified=matches, error=error, items_sent=result.items_sent, readback=readback
@@ -156,11 +158,11 @@ def _readback(parts: Parts, outcomes: list[UploadOutcome | None]) -> dict[str, A
                 readback=outcome.readback,
             )
         entries.append(entry)
-    base = first or _comparison(False, 0, None, (), [])
+    base = first or readback_comparison(False, 0, None, (), [])
     return {**base, "parts": entries}
 
 
-def _comparison(
+def readback_comparison(
     matches: bool,
     items_sent: int,
     items_read: int | None,

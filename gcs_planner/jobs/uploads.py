@@ -12,10 +12,9 @@ import logging
 import threading
 from collections.abc import Mapping
 from concurrent.futures import ThreadPoolExecutor
-from typing import Any
 
 from gcs_planner.core.config import VehicleConfig
-from gcs_planner.jobs.upload_parts import upload_parts, warn_on_mismatch
+from gcs_planner.jobs.upload_parts import readback_comparison, upload_parts, warn_on_mismatch
 from gcs_planner.storage.uploads import UploadOutcome, UploadRepository
 from gcs_planner.vehicles.clients import MissionClients, connect_directly
 from mission.formats.waypoints import read_waypoints
@@ -124,7 +123,7 @@ def upload_mission(
             verified=False, ack_code=exc.ack_code, ack_name=name, error=str(exc), items_sent=sent
         )
     except MissionVerifyError as exc:
-        readback = _readback(False, sent, None, (), exc.mismatches)
+        readback = readback_comparison(False, sent, None, (), exc.mismatches)
         return UploadOutcome(verified=False, error=str(exc), items_sent=sent, readback=readback)
     except ConnectionFailedError as exc:
         return UploadOutcome(verified=False, timed_out=True, error=str(exc), items_sent=0)
@@ -133,26 +132,12 @@ def upload_mission(
     skipped = tuple(int(seq) for seq in result.skipped_seqs)
     differences = mission_differences(result.sent, result.read_back, frozenset(skipped))
     matches = result.verified and not differences
-    readback = _readback(matches, result.items_sent, len(result.read_back), skipped, differences)
+    readback = readback_comparison(
+        matches, result.items_sent, len(result.read_back), skipped, differences
+    )
     return UploadOutcome(
         verified=matches,
         error=None if matches else "the read-back differs from the uploaded mission",
         items_sent=result.items_sent,
         readback=readback,
     )
-
-
-def _readback(
-    matches: bool,
-    items_sent: int,
-    items_read: int | None,
-    skipped: tuple[int, ...],
-    differences: list[str],
-) -> dict[str, Any]:
-    return {
-        "matches": matches,
-        "items_sent": items_sent,
-        "items_read": items_read,
-        "skipped_seqs": list(skipped),
-        "differences": differences,
-    }

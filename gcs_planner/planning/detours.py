@@ -15,7 +15,11 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from gcs_planner.planning.geometry import cumulative_arc_length, points_at_arc_length
+from gcs_planner.planning.geometry import (
+    cumulative_arc_length,
+    point_segment_distance,
+    points_at_arc_length,
+)
 from gcs_planner.planning.visibility import (
     Bounds,
     DetourPath,
@@ -112,11 +116,9 @@ def detour_alternatives(
 
 def _segments_gap(c: FloatArray, p: FloatArray, q: FloatArray) -> FloatArray:
     """(K,) distances from the centres c (K, 2) to the segment p-q."""
-    d = q - p
-    dd = max(float(d @ d), 1e-300)
-    t = np.clip((c - p) @ d / dd, 0.0, 1.0)
-    result: FloatArray = np.linalg.norm(p + t[:, None] * d - c, axis=1)
-    return result
+    return point_segment_distance(
+        np.asarray(p[0]), np.asarray(p[1]), np.asarray(q[0]), np.asarray(q[1]), c[:, 0], c[:, 1]
+    )
 
 
 def _resampled(polyline_m: FloatArray, count: int) -> FloatArray:

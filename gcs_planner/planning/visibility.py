@@ -35,6 +35,8 @@ from numpy.typing import NDArray
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from gcs_planner.planning.geometry import point_segment_distance
+
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 BoolArray = NDArray[np.bool_]
@@ -96,10 +98,7 @@ def _segments_clear(p: FloatArray, q: FloatArray, c: FloatArray, r: FloatArray) 
     ok = np.ones(len(p), dtype=bool)
     for lo in range(0, len(p), _CHUNK):
         a, b = p[lo : lo + _CHUNK, None, :], q[lo : lo + _CHUNK, None, :]
-        d = b - a
-        dd = np.maximum(np.sum(d * d, axis=-1), 1e-300)
-        t = np.clip(np.sum((c - a) * d, axis=-1) / dd, 0.0, 1.0)
-        gap = np.linalg.norm(a + t[..., None] * d - c, axis=-1)
+        gap = point_segment_distance(a[..., 0], a[..., 1], b[..., 0], b[..., 1], c[:, 0], c[:, 1])
         ok[lo : lo + _CHUNK] = ~np.any(gap < r * (1.0 - _EPS_REL) - 1e-9, axis=1)
     return ok
 

@@ -79,6 +79,21 @@ def numbered(items: Sequence[MissionItem], mission_type: int) -> list[MissionIte
     ]
 
 
+@dataclass
+class _Times:
+    """The clock readings an upload's timers run from (session clock, seconds)."""
+
+    started: float
+    last_progress: float  # a request past the highest seq so far (or the start)
+    last_heard: float  # any reply
+    last_request: float
+    next_resend_at: float
+
+    @classmethod
+    def starting_at(cls, now: float, first_resend_s: float) -> _Times:
+        return cls(now, now, now, now, now + first_resend_s)
+
+
 class _Upload:
     def __init__(
         self,
@@ -125,61 +140,69 @@ class _Upload:
         Raises `MissionUploadError` for a refusing ACK and `MissionTimeoutError` when stuck.
         """
         session, policy, count = self.session, self.policy, len(self.items)
-        clock = session.clock
-        started = last_progress = last_heard = last_request = clock()
+        times = _Times.starting_at(session.clock(), self.pacing.count_interval_s)
         self.send_count()
-        next_resend_at = started + self.pacing.count_interval_s
         while True:
-            now = clock()
-            if self.last_sends > 0 and now - last_heard >= policy.timeout_s:
+            now = session.clock()
+            if self.last_sends > 0 and now - times.last_heard >= policy.timeout_s:
                 log.debug("no MISSION_ACK after the last item: leaving it to the read-back")
                 return self.retries
-            if now - last_progress >= policy.stall_s:
+            if now - times.last_progress >= policy.stall_s:
                 if self.highest < 0:
-                    raise session.timeout("upload (MISSION_COUNT)", None, started)
-                raise session.timeout("upload", min(self.newest + 1, count - 1), started)
-            if self._should_restart(now - last_request):
+                    raise session.timeout("upload (MISSION_COUNT)", None, times.started)
+                raise session.timeout("upload", min(self.newest + 1, count - 1), times.started)
+            if self._should_restart(now - times.last_request):
                 log.debug("the vehicle stopped requesting at seq %d: restarting", self.newest + 1)
                 self.highest, self.newest, self.restarts = -1, -1, self.restarts + 1
                 self.loss_seen = True
-                last_progress = last_request = now
-                next_resend_at = now  # sends MISSION_COUNT just below
-            if now >= next_resend_at:
+                times.last_progress = times.last_request = now
+                times.next_resend_at = now  # sends MISSION_COUNT just below
+            if now >= times.next_resend_at:
                 resends = self.retries
-                next_resend_at = now + self._resend_pending()
+                times.next_resend_at = now + self._resend_pending()
                 if self.retries != resends:
                     self.report(max(self.highest, 0))
-            wait_until = min(next_resend_at, last_progress + policy.stall_s)
+            wait_until = min(times.next_resend_at, times.last_progress + policy.stall_s)
             msg = session.recv_reply(wait_until, _REPLIES)
             if msg is None:
                 continue
-            last_heard = clock()
+            times.last_heard = session.clock()
             if isinstance(msg, MissionAck):
-                if msg.mission_type == self.mission_type and self._finished_by(msg):
-                    self.report(count)
+                if self._on_ack(msg, times):
                     return self.retries
-                if self.inferred:
-                    self.inferred = False
-                    last_progress = clock()
-                continue
-            assert isinstance(msg, MissionRequestInt | MissionRequest)
-            if msg.mission_type != self.mission_type or not 0 <= msg.seq < count:
-                log.debug("ignoring request outside this upload: %s", msg)
-                continue
-            last_request = last_heard
-            if msg.seq <= self.highest:
-                self.loss_seen = True
-            self.send_item(msg.seq)
-            self.armed = False
-            if msg.seq != self.newest:
-                self.resends_of_seq = 0
-            self.newest = msg.seq
-            if msg.seq > self.highest:
-                self.highest = msg.seq
-                self.resends_of_seq = 0
-                last_progress = clock()
-                self.report(msg.seq)
-            next_resend_at = clock() + policy.item_timeout_s
+            else:
+                assert isinstance(msg, MissionRequestInt | MissionRequest)
+                self._on_request(msg, times)
+
+    def _on_ack(self, msg: MissionAck, times: _Times) -> bool:
+        """True when this ACK ends the upload well (raises when it ends it badly)."""
+        if msg.mission_type == self.mission_type and self._finished_by(msg):
+            self.report(len(self.items))
+            return True
+        if self.inferred:
+            self.inferred = False
+            times.last_progress = self.session.clock()
+        return False
+
+    def _on_request(self, msg: MissionRequestInt | MissionRequest, times: _Times) -> None:
+        """Send the requested item; a request past the highest so far is progress."""
+        if msg.mission_type != self.mission_type or not 0 <= msg.seq < len(self.items):
+            log.debug("ignoring request outside this upload: %s", msg)
+            return
+        times.last_request = times.last_heard
+        if msg.seq <= self.highest:
+            self.loss_seen = True
+        self.send_item(msg.seq)
+        self.armed = False
+        if msg.seq != self.newest:
+            self.resends_of_seq = 0
+        self.newest = msg.seq
+        if msg.seq > self.highest:
+            self.highest = msg.seq
+            self.resends_of_seq = 0
+            times.last_progress = self.session.clock()
+            self.report(msg.seq)
+        times.next_resend_at = self.session.clock() + self.policy.item_timeout_s
 
     def _should_restart(self, since_request_s: float) -> bool:
         after_s = self.pacing.restart_after_s

@@ -94,9 +94,16 @@ def _mission(frame: int = Frame.GLOBAL_RELATIVE_ALT_INT) -> list[MissionItem]:
 
 
 def test_good_missions_pass_both_profiles() -> None:
-    ARDUPILOT.check_items(_mission())
-    PX4.check_items(_mission())
-    ARDUPILOT.check_items(_mission(Frame.GLOBAL_TERRAIN_ALT_INT))
+    assert ARDUPILOT.problems(_mission()) == []
+    assert PX4.problems(_mission()) == []
+    assert ARDUPILOT.problems(_mission(Frame.GLOBAL_TERRAIN_ALT_INT)) == []
+    ARDUPILOT.check_items(_mission())  # and nothing raised
+    # The same items with the take-off dropped: ArduPilot's rule names it, PX4 has no such rule.
+    no_takeoff = renumber([_mission()[0], *_mission()[2:]])
+    assert ARDUPILOT.problems(no_takeoff) == [
+        "the first item after home (seq 1) must be NAV_TAKEOFF"
+    ]
+    assert PX4.problems(no_takeoff) == []
 
 
 def test_ardupilot_needs_home_then_takeoff() -> None:

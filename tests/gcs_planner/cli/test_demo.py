@@ -18,7 +18,8 @@ from mission.geofence import fence_from_items, rally_from_items
 def test_demo_plans_exports_and_uploads_a_verified_mission(
     tmp_path: Path, profile: str, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    assert main(["demo", "--out", str(tmp_path), "--profile", profile]) == 0
+    # The flight and re-plan are tested in test_demo_flight.py.
+    assert main(["demo", "--out", str(tmp_path), "--profile", profile, "--no-fly"]) == 0
     out = capsys.readouterr().out
     assert "uploaded and verified" in out
     table = out.split("read back from the vehicle:")[1]
