@@ -17,18 +17,22 @@ from pathlib import Path
 from typing import Any
 
 import httpx
+import numpy as np
 import pytest
 
 from gcs_planner.api.main import create_app
 from gcs_planner.core.config import VehicleConfig
+from gcs_planner.planning.fence import Fence, FenceCircle, check_path_in_fence
+from gcs_planner.planning.geometry import point_segment_distance
 from mission.formats.waypoints import read_waypoints
+from mission.geodesy import LocalFrame
 from mission.items import MissionItem
 from mission.link.compare import mission_differences
 from mission.mock import MockAutopilot
 from mission.mock.kinematics import distance_m, offset_m
 from mission.profiles import get_profile
 from tests.e2e.support import ServerThread, poll, wait_ready
-from tests.gcs_planner.api.support import free_udp_port, make_settings, plan_body
+from tests.gcs_planner.api.support import free_udp_port, make_settings, plan_body, scenario
 from tests.gcs_planner.vehicles.support import EventRecorder, unannounced_changes, wait_for
 from tests.mission.mock.flying import segment_distance_m
 
@@ -99,7 +103,8 @@ def test_a_plan_is_uploaded_flown_and_followed_through_the_service(
 ) -> None:
     client, profile, end, port = setup
     mission = {"autopilot": profile, "alt_frame": "relative", "speed_m_s": 12, "end": end}
-    response = client.post("/v1/plans", json=plan_body(mission=mission))
+    request_body = plan_body(scenario=scenario(threats=1), mission=mission)
+    response = client.post("/v1/plans", json=request_body)
     assert response.status_code == 202, response.text
     plan_id = response.json()["id"]
     plan = poll(client, f"/v1/plans/{plan_id}", {"feasible", "infeasible", "failed"})
@@ -176,12 +181,38 @@ def test_a_plan_is_uploaded_flown_and_followed_through_the_service(
     assert times == sorted(times) and len(points) > 20
     airborne = [(p["lat_deg"], p["lon_deg"]) for p in points if p["alt_rel_m"] > 1.0]
     assert len(airborne) > 10 and off_route_m(airborne, route) < 3.0
+    assert_inside_fence_and_clear(plan["report"], request_body["scenario"], airborne)
     cut_s = times[len(times) // 2]
     later = client.get("/v1/vehicles/uav/track", params={"since_s": cut_s}).json()
     later_times = [p["t_s"] for p in later["points"]]
     expected = [t for t in times if t > cut_s]  # and what arrived after the first answer
     assert expected and later_times[: len(expected)] == expected
     assert all(t > cut_s for t in later_times)
+
+
+def assert_inside_fence_and_clear(
+    report: dict[str, Any], scenario_data: dict[str, Any], points_deg: list[tuple[float, float]]
+) -> None:
+    """The flown track, as a polyline in the scenario's local frame, stays inside the plan's own
+    fence (exactly, leg by leg) and outside every threat's collision zone."""
+    origin = scenario_data["origin"]
+    frame = LocalFrame(origin["lat_deg"], origin["lon_deg"])
+    x_m, y_m = frame.to_local([p[0] for p in points_deg], [p[1] for p in points_deg])
+    track = np.column_stack([x_m, y_m])
+    fence = report["fence"]
+    circles = [
+        FenceCircle(c["threat"], c["x_m"], c["y_m"], c["radius_m"]) for c in fence["circles"]
+    ]
+    assert len(circles) == len(scenario_data["threats"])  # unbounded threats: all fenced
+    check = check_path_in_fence(track, Fence(np.array(fence["polygons"][0]["vertices_m"]), circles))
+    assert check.inside, check.reasons
+    diameter_m = scenario_data["uav"]["diameter_m"]
+    for threat in scenario_data["threats"]:
+        gap_m = point_segment_distance(
+            track[:-1, 0], track[:-1, 1], track[1:, 0], track[1:, 1],
+            np.array(threat["x_m"]), np.array(threat["y_m"]),
+        ).min()  # fmt: skip
+        assert gap_m >= threat["radius_m"] + diameter_m, (threat, gap_m)
 
 
 def fly(client: httpx.Client, autopilot: MockAutopilot, profile: str) -> list[dict[str, Any]]:
