@@ -172,6 +172,7 @@ async function main() {
     container: $("vehicles"),
     map,
     origin: () => panel.scenario.origin,
+    scenario: () => panel.scenario,
     currentPlan: () => planner.current,
     notify,
   });

@@ -1,11 +1,14 @@
 // The Leaflet map in the scenario's local metres (L.CRS.Simple: lat = y_m, lng = x_m): the
 // terrain image, the scenario (start, goal, threats with their collision and danger zones), the
-// live best path and the results; the tools place start and goal and draw threats.
+// live best path, the results and a vehicle's re-plan; the tools place start and goal and draw
+// threats (for the scenario, or a threat reported to a flying vehicle).
 
 /* global L */
 
 const ll = (x, y) => L.latLng(y, x);
 const COLOURS = ["#ff1744", "#ffea00", "#00e5ff", "#76ff03"]; // bright over the hillshade
+const REPLAN_COLOUR = "#d500f9"; // apart from the result colours and the vehicle's black trail
+const DRAWS_CIRCLE = new Set(["threat", "report-threat"]);
 
 export class PlanMap {
   constructor(element, handlers) {
@@ -25,6 +28,7 @@ export class PlanMap {
     this.liveLayer = L.layerGroup().addTo(this.map);
     this.resultLayer = L.layerGroup().addTo(this.map);
     this.draft = null;
+    this.onCircle = null; // the "report-threat" tool's receiver of (x, y, radius)
     this.map.on("mousemove", (e) => {
       handlers.onCursor(e.latlng.lng, e.latlng.lat);
       if (this.draft) this.draft.setRadius(Math.max(1, this.map.distance(this.draft.getLatLng(), e.latlng)));
@@ -37,7 +41,7 @@ export class PlanMap {
       }
     });
     this.map.on("mousedown", (e) => {
-      if (this.tool !== "threat") return;
+      if (!DRAWS_CIRCLE.has(this.tool)) return;
       this.draft = L.circle(e.latlng, { radius: 1, color: "#b71c1c", dashArray: "4" }).addTo(this.map);
     });
     this.map.on("mouseup", (e) => {
@@ -47,8 +51,9 @@ export class PlanMap {
       this.draft.remove();
       this.draft = null;
       if (radius < this.minRadius()) radius = this.minRadius() * 10;
+      const receiver = this.tool === "report-threat" ? this.onCircle : handlers.onThreatDrawn;
       this.setTool(null);
-      handlers.onThreatDrawn(centre.lng, centre.lat, Math.round(radius));
+      if (receiver) receiver(centre.lng, centre.lat, Math.round(radius));
     });
   }
 
@@ -60,9 +65,15 @@ export class PlanMap {
     this.tool = tool;
     const container = this.map.getContainer();
     container.classList.toggle("tool-active", tool !== null);
-    if (tool === "threat") this.map.dragging.disable();
+    if (DRAWS_CIRCLE.has(tool)) this.map.dragging.disable();
     else this.map.dragging.enable();
     this.handlers.onTool(tool);
+  }
+
+  // the next circle pressed and dragged on the map goes to onCircle(x, y, radius)
+  pickCircle(onCircle) {
+    this.onCircle = onCircle;
+    this.setTool("report-threat");
   }
 
   setTerrain(imageUrl, meta) {
@@ -139,6 +150,22 @@ export class PlanMap {
         .addTo(this.resultLayer);
     }
     return colour;
+  }
+
+  // a vehicle's re-plan: its route (null when none) and the reported threat's collision and
+  // danger zones; the container's data-replan-paths counts the re-plan routes drawn
+  drawReplan(layerKey, path, threat, uav) {
+    if (!this[layerKey]) this[layerKey] = L.layerGroup().addTo(this.map);
+    const layer = this[layerKey];
+    layer.clearLayers();
+    const centre = ll(threat.x_m, threat.y_m);
+    const collision = threat.radius_m + uav.diameter_m;
+    L.circle(centre, { radius: collision + uav.danger_margin_m, color: REPLAN_COLOUR, weight: 1, dashArray: "5 4", fillOpacity: 0.05, interactive: false }).addTo(layer);
+    L.circle(centre, { radius: collision, color: REPLAN_COLOUR, weight: 2, fillOpacity: 0.2, className: "replan-threat", interactive: false }).addTo(layer);
+    if (!path) return;
+    L.polyline(path.map(([x, y]) => ll(x, y)), { color: REPLAN_COLOUR, weight: 3, className: "replan-path" }).addTo(layer);
+    const container = this.map.getContainer();
+    container.dataset.replanPaths = String(Number(container.dataset.replanPaths || 0) + 1);
   }
 
   drawVehicle(layerKey, trail, position, headingDeg) {

@@ -1,6 +1,7 @@
 // Planning: queue a plan, follow its progress events (progress bar, convergence chart, the
 // live best path), cancel it; show a finished plan (path, waypoints, verdict, numbers, profile,
-// downloads); list earlier plans and overlay the selected ones.
+// downloads); list earlier plans and overlay the selected ones. Each progress event's arrival
+// and the frame that shows it are logged in window.__progressLog (what the browser test reads).
 
 import { del, get, post } from "./api.js";
 import { drawChart } from "./charts.js";
@@ -9,6 +10,7 @@ import { heightAt, parseWaypoints, toLocal } from "./geo.js";
 const FINAL = new Set(["feasible", "infeasible", "failed", "cancelled"]);
 const RELATIVE_FRAMES = new Set([3, 6]); // MAV_FRAME_GLOBAL_RELATIVE_ALT(_INT): above home
 const TERRAIN_FRAMES = new Set([10, 11]); // MAV_FRAME_GLOBAL_TERRAIN_ALT(_INT): above ground
+const PROGRESS_LOG_LIMIT = 10000;
 const fmt = (v, digits = 1) => (v == null || !Number.isFinite(v) ? "—" : v.toFixed(digits));
 
 export class Planner {
@@ -58,6 +60,7 @@ export class Planner {
     const source = new EventSource(`/v1/plans/${id}/events`);
     this.source = source;
     const onEvent = (message) => {
+      const receivedMs = performance.now();
       const event = JSON.parse(message.data);
       const bar = this.$("plan-progress");
       if (event.of > 0) {
@@ -73,6 +76,7 @@ export class Planner {
       if (event.best_path) this.map.drawLivePath(scenario, event.best_path);
       const text = event.of ? `${event.status}: iteration ${event.iteration} of ${event.of}` : event.status;
       this.setRunning(!FINAL.has(event.status), text);
+      logProgress(id, event, receivedMs);
       if (FINAL.has(event.status)) {
         finished = true; // the service ends the stream after this event; then close it
         if (event.error) this.notify(`plan ${event.status}: ${event.error}`);
@@ -245,4 +249,13 @@ export class Planner {
       li.style.borderLeft = colour ? `5px solid ${colour}` : "5px solid transparent";
     }
   }
+}
+
+// arrival, end of its handling and the next frame (requestAnimationFrame) of a progress event
+function logProgress(plan, event, receivedMs) {
+  const log = (window.__progressLog ??= []);
+  if (log.length >= PROGRESS_LOG_LIMIT) log.shift();
+  const entry = { plan, iteration: event.iteration, status: event.status, receivedMs, handledMs: performance.now(), drawnMs: null };
+  log.push(entry);
+  requestAnimationFrame(() => (entry.drawnMs = performance.now()));
 }

@@ -1,9 +1,10 @@
 // The configured vehicles: link status, live state (position, heading, trail, current item)
 // on the map, uploading the shown plan (mission, fence, rally) with its read-back verdict, and
-// commands behind a confirmation. Each part appears only when the service has its routes.
+// commands behind a confirmation, reporting a threat while it flies (replan.js). Each part appears only when the service has its routes.
 
 import { get, post } from "./api.js";
 import { toLocal } from "./geo.js";
+import { threatControls } from "./replan.js";
 
 const COMMANDS = ["arm", "disarm", "start", "hold", "resume", "rtl", "land"];
 const TRAIL_POINTS = 500;
@@ -16,10 +17,11 @@ function element(tag, text, attrs = {}) {
 }
 
 export class Vehicles {
-  constructor({ container, map, origin, currentPlan, notify }) {
+  constructor({ container, map, origin, scenario, currentPlan, notify }) {
     this.container = container;
     this.map = map;
     this.origin = origin; // () => {lat_deg, lon_deg}
+    this.scenario = scenario; // () => the shown scenario
     this.currentPlan = currentPlan; // () => plan id or null
     this.notify = notify;
     this.sources = [];
@@ -38,6 +40,7 @@ export class Vehicles {
       track: has("/v1/vehicles/{name}/track"),
       commands: has("/v1/vehicles/{name}/commands"),
       uploads: has("/v1/plans/{plan_id}/uploads"),
+      threats: has("/v1/vehicles/{name}/threats"),
     };
     const vehicles = await get("/v1/vehicles");
     if (!vehicles.length) {
@@ -51,7 +54,7 @@ export class Vehicles {
     const box = element("section", undefined, { class: "vehicle", "aria-label": `Vehicle ${vehicle.name}` });
     box.append(element("h2", `${vehicle.name} (${vehicle.profile})`));
     const link = element("p", this.routes.detail ? "link: …" : "no vehicle detail route", { role: "status" });
-    const state = element("p", "");
+    const state = element("p", "", { class: "vehicle-state" });
     box.append(link, state);
     const trail = [];
     const layerKey = `vehicle-${vehicle.name}`;
@@ -91,6 +94,9 @@ export class Vehicles {
     }
     if (this.routes.uploads) box.append(this.uploadControls(vehicle));
     if (this.routes.commands) box.append(this.commandControls(vehicle));
+    if (this.routes.threats) {
+      box.append(threatControls({ vehicle, map: this.map, scenario: this.scenario, notify: this.notify }));
+    }
     return box;
   }
 

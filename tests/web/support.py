@@ -15,8 +15,10 @@ import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import httpx
+import numpy as np
 import pytest
 
 from tests.gcs_planner.api.support import free_tcp_port
@@ -118,3 +120,37 @@ def mock_vehicle(home: str, speedup: float = 20.0) -> Iterator[str]:
         if process.poll() is None:
             os.killpg(process.pid, signal.SIGTERM)
         process.wait(timeout=30)
+
+
+CROWDED_THREATS = 100
+CROWDED_NODES = 40
+CROWDED_ITERATIONS = 400  # a few seconds of planning: tens of progress events
+
+
+def crowded_scenario() -> dict[str, Any]:
+    """The built-in terrain's scenario with 100 threats on a 10 x 10 grid between start and
+    goal, 2 km apart with a 100 m radius: wide corridors (over 1 km with the danger margin)
+    stay free between them, so a path exists."""
+    xs = np.linspace(17000.0, 32000.0, 10)
+    ys = np.linspace(1000.0, 22000.0, 10)
+    threats = [{"x_m": float(x), "y_m": float(y), "radius_m": 100.0} for x in xs for y in ys]
+    return {
+        "version": 1,
+        "name": "crowded",
+        "origin": {"lat_deg": 36.44625, "lon_deg": -84.41375},
+        "terrain": {"builtin": "jacksboro"},
+        "start": {"x_m": 21500, "y_m": 2500, "agl_m": 120},
+        "goal": {"x_m": 27500, "y_m": 21000, "agl_m": 120},
+        "threats": threats,
+        "uav": {"diameter_m": 2, "danger_margin_m": 150, "min_agl_m": 60, "max_agl_m": 350},
+        "weights": {"length": 1, "threat": 1, "altitude": 1, "smoothness": 1},
+    }
+
+
+def render_lags_ms(log: Sequence[dict[str, Any]]) -> list[float]:
+    """Each logged progress event's arrival -> the frame that showed it (window.__progressLog
+    entries), in milliseconds; an event never drawn counts as infinite."""
+    return [
+        float("inf") if entry["drawnMs"] is None else entry["drawnMs"] - entry["receivedMs"]
+        for entry in log
+    ]

@@ -1,18 +1,68 @@
 """The page's vehicle panel against a real mock autopilot: link status, uploading the shown plan
-with its read-back verdict, commands behind a confirmation, and the live position on the map."""
+with its read-back verdict, commands behind a confirmation, the live position on the map, and a
+threat reported on the route ahead: the re-plan's route is drawn while the vehicle flies on."""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
+import httpx
 import pytest
-from playwright.sync_api import Browser, Dialog
+from playwright.sync_api import Browser, Dialog, Locator, Page
 
 from tests.web.support import mock_vehicle, serve
 from tests.web.test_page import WAIT_MS, Problems
 
 pytestmark = [pytest.mark.e2e, pytest.mark.timeout(180)]
 HOME = "36.4685382,-84.1738671,389.5"  # the built-in scenario's start
+AHEAD_FRACTION = 0.6  # of the planned path's points: far ahead of a vehicle just airborne
+THREAT_RADIUS_M = 300.0
+
+
+def _threat_ahead(url: str) -> tuple[float, float]:
+    """A point on the latest plan's path well ahead of a vehicle that has just taken off."""
+    latest = httpx.get(f"{url}/v1/plans?limit=1", timeout=30.0).json()["items"][0]["id"]
+    plan = httpx.get(f"{url}/v1/plans/{latest}", timeout=30.0).json()
+    path: list[list[float]] = plan["report"]["path_local"]
+    x_m, y_m = path[int(len(path) * AHEAD_FRACTION)][:2]
+    return x_m, y_m
+
+
+def _position(card: Locator) -> str:
+    """The lat, lon part of the vehicle's state line."""
+    text: str = card.locator("p.vehicle-state").inner_text()
+    return next(part for part in text.split(" · ") if part.count(",") == 2)
+
+
+def _report_threat_ahead(page: Page, card: Locator, url: str) -> None:
+    group = card.get_by_role("group", name="Report a threat to sim")
+    map_box: Any = page.locator("#map").bounding_box()
+    centre = (map_box["x"] + map_box["width"] / 2, map_box["y"] + map_box["height"] / 2)
+    group.get_by_role("button", name="Draw on map").click()
+    page.mouse.move(*centre)
+    page.mouse.down()
+    page.mouse.move(centre[0] + 40, centre[1], steps=4)
+    page.mouse.up()
+    drawn_radius = float(group.get_by_label("threat radius (m)").input_value())
+    assert drawn_radius > 0 and group.get_by_label("threat x (m)").input_value() != "0"
+
+    x_m, y_m = _threat_ahead(url)
+    group.get_by_label("threat x (m)").fill(f"{x_m:.0f}")
+    group.get_by_label("threat y (m)").fill(f"{y_m:.0f}")
+    group.get_by_label("threat radius (m)").fill(f"{THREAT_RADIUS_M:.0f}")
+    group.get_by_role("button", name="Report a threat").click()
+    group.get_by_text("re-planning: plan").wait_for(timeout=WAIT_MS)
+    page.wait_for_selector("#map[data-replan-paths='1'] path.replan-path", timeout=WAIT_MS)
+    page.wait_for_selector("path.replan-threat", timeout=WAIT_MS)
+    group.get_by_text("feasible: rerouted").wait_for(timeout=WAIT_MS)
+    before = _position(card)
+    page.wait_for_function(
+        "(before) => !document.querySelector('#vehicles p.vehicle-state').textContent"
+        ".includes(before)",
+        arg=before,
+        timeout=WAIT_MS,
+    )  # the vehicle keeps moving (its marker follows this state) after the re-plan
 
 
 def test_upload_command_and_follow_a_vehicle(browser: Browser, tmp_path: Path) -> None:
@@ -55,6 +105,7 @@ def test_upload_command_and_follow_a_vehicle(browser: Browser, tmp_path: Path) -
         card.get_by_text("AUTO").wait_for(timeout=WAIT_MS)
         page.wait_for_selector(".vehicle-icon", timeout=WAIT_MS)
         page.wait_for_selector("path.vehicle-trail", timeout=WAIT_MS)
+        _report_threat_ahead(page, card, url)
         page.screenshot(path=str(tmp_path / "vehicle.png"))
         context.close()
         assert problems.seen == []

@@ -37,7 +37,9 @@ def test_the_start_is_ahead_along_the_velocity_and_inside_the_band(
     lead_in = start.planner_start_m[:2] - start.takeover_m[:2]
     assert np.hypot(*lead_in) == pytest.approx(turn_radius_m(speed), rel=1e-9)
     for leg in (travelled, lead_in):  # both along the heading: no turning back
-        if np.hypot(*leg) > 1e-6:
+        # (a leg under a millimetre is the difference of two km-sized coordinates: its
+        # direction is rounding noise)
+        if np.hypot(*leg) > 1e-3:
             assert turn_angle_deg(start.heading_deg, np.zeros(2), leg) < 1e-6
     for point in (start.takeover_m, start.planner_start_m):
         agl = point[2] - ground(point[0], point[1])
