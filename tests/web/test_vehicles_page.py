@@ -1,16 +1,21 @@
 """The page's vehicle panel against a real mock autopilot: link status, uploading the shown plan
 with its read-back verdict, commands behind a confirmation, the live position on the map, and a
-threat reported on the route ahead: the re-plan's route is drawn while the vehicle flies on."""
+threat reported on the route ahead: the re-plan's route is drawn and the vehicle flies it, clear
+of the threat."""
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Any
 
 import httpx
+import numpy as np
 import pytest
 from playwright.sync_api import Browser, Dialog, Locator, Page
 
+from gcs_planner.planning.geometry import point_segment_distance
+from mission.geodesy import LocalFrame
 from tests.web.support import mock_vehicle, serve
 from tests.web.test_page import WAIT_MS, Problems
 
@@ -63,6 +68,32 @@ def _report_threat_ahead(page: Page, card: Locator, url: str) -> None:
         arg=before,
         timeout=WAIT_MS,
     )  # the vehicle keeps moving (its marker follows this state) after the re-plan
+    _assert_the_vehicle_flies_the_new_route(url, (x_m, y_m))
+
+
+def _assert_the_vehicle_flies_the_new_route(url: str, threat_m: tuple[float, float]) -> None:
+    """For a few seconds after the re-plan, every position the service tracks is on the newest
+    plan's (the re-plan's) path and outside the reported threat's collision zone."""
+    newest = httpx.get(f"{url}/v1/plans?limit=1", timeout=30.0).json()["items"][0]["id"]
+    replan = httpx.get(f"{url}/v1/plans/{newest}", timeout=30.0).json()
+    assert replan["report"]["outcome"] == "rerouted"
+    route = np.array(replan["report"]["path_local"])[:, :2]
+    origin = replan["request"]["scenario"]["origin"]
+    frame = LocalFrame(origin["lat_deg"], origin["lon_deg"])
+    since_s = time.time()
+    time.sleep(3.0)
+    points = httpx.get(
+        f"{url}/v1/vehicles/sim/track", params={"since_s": since_s}, timeout=30.0
+    ).json()["points"]
+    assert len(points) > 5
+    x_m, y_m = frame.to_local([p["lat_deg"] for p in points], [p["lon_deg"] for p in points])
+    off_route_m = point_segment_distance(
+        route[:-1, 0][None, :], route[:-1, 1][None, :], route[1:, 0][None, :],
+        route[1:, 1][None, :], np.asarray(x_m)[:, None], np.asarray(y_m)[:, None],
+    ).min(axis=1)  # fmt: skip
+    assert off_route_m.max() < 30.0, off_route_m.max()
+    gap_m = np.hypot(np.asarray(x_m) - threat_m[0], np.asarray(y_m) - threat_m[1])
+    assert gap_m.min() > THREAT_RADIUS_M, gap_m.min()
 
 
 def test_upload_command_and_follow_a_vehicle(browser: Browser, tmp_path: Path) -> None:
