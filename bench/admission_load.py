@@ -38,6 +38,7 @@ from pathlib import Path
 import httpx
 import numpy as np
 import tifffile
+from service_load import wait_ready  # bench/ is on sys.path when run as a script
 
 REPO = Path(__file__).resolve().parents[1]
 TOKEN = "bench-token"
@@ -157,16 +158,7 @@ def service(data_dir: Path) -> Iterator[tuple[httpx.Client, int, int]]:
     process = subprocess.Popen(command, cwd=REPO, env=env, start_new_session=True)
     try:
         with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=30.0) as client:
-            deadline = time.monotonic() + 120
-            while True:
-                try:
-                    if client.get("/readyz").status_code == 200:
-                        break
-                except httpx.TransportError:
-                    pass
-                if time.monotonic() > deadline or process.poll() is not None:
-                    raise RuntimeError("the service did not become ready")
-                time.sleep(0.1)
+            wait_ready(client, process)
             yield client, port, process.pid
     finally:
         if process.poll() is None:

@@ -68,6 +68,22 @@ def request(particles: int, iterations: int, seed: int) -> dict[str, Any]:
     }
 
 
+def wait_ready(
+    client: httpx.Client, process: subprocess.Popen[bytes], timeout_s: float = 120
+) -> None:
+    """Poll `/readyz` until the process serves 200; RuntimeError if it exits or times out."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            if client.get("/readyz").status_code == 200:
+                return
+        except httpx.TransportError:
+            pass
+        if time.monotonic() > deadline or process.poll() is not None:
+            raise RuntimeError("the service did not become ready")
+        time.sleep(0.1)
+
+
 def free_port() -> int:
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
@@ -92,16 +108,7 @@ def service(workers: int, data_dir: Path, name: str) -> Iterator[httpx.Client]:
     )
     try:
         with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=30.0) as client:
-            deadline = time.monotonic() + 120
-            while True:
-                try:
-                    if client.get("/readyz").status_code == 200:
-                        break
-                except httpx.TransportError:
-                    pass
-                if time.monotonic() > deadline or process.poll() is not None:
-                    raise RuntimeError("the service did not become ready")
-                time.sleep(0.1)
+            wait_ready(client, process)
             yield client
     finally:
         if process.poll() is None:
