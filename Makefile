@@ -1,5 +1,6 @@
 # Every target creates .venv on first use and installs the project into it, at the versions the
-# suite was last run with (constraints.txt; `make constraints` refreshes it from the dev venv).
+# suite was last run with (constraints.txt; `make constraints` refreshes it from the dev venv, as
+# name==version only: never a local file path).
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
@@ -35,7 +36,7 @@ bench: $(DEV_STAMP)
 	$(BIN)/gcs-planner bench table2
 
 constraints: $(DEV_STAMP)
-	$(BIN)/python -m pip freeze --exclude-editable | grep -v '^pip==' > constraints.txt
+	$(BIN)/python -m pip list --format=freeze --exclude-editable | grep -vE '^(pip|setuptools|wheel)==' > constraints.txt
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .mypy_cache .ruff_cache demo-output

@@ -50,3 +50,20 @@ def database_url(request: pytest.FixtureRequest, tmp_path: Path) -> str:
         return str(tmp_path / "db" / "gcs-planner.sqlite")
     prefix: str = request.getfixturevalue("postgres_session")
     return services.create_database(prefix)
+
+
+@pytest.fixture
+def redis_prefix() -> Iterator[str]:
+    """A key prefix of its own on the real Redis server (`GCS_PLANNER_REDIS_PREFIX`), whose keys
+    are deleted after the test. Skips (printing why) when Redis is unreachable, fails under
+    REQUIRE_SERVICES."""
+    reason = services.redis_unreachable_reason()
+    if reason is not None:
+        if services.services_required():
+            pytest.fail(f"{reason} ({services.REQUIRE_ENV}=1: services must be up)")
+        pytest.skip(reason)
+    prefix = services.new_redis_prefix()
+    try:
+        yield prefix
+    finally:
+        services.delete_redis_keys(prefix)

@@ -110,3 +110,48 @@ def api_database_url(data_dir: Path) -> str | None:
     if not prefix:
         raise RuntimeError(f"{BACKEND_ENV}=postgresql needs the postgres_session fixture")
     return create_database(prefix, key=str(Path(data_dir).resolve()))
+
+
+# Redis ----------------------------------------------------------------------------------------
+
+REDIS_URL_ENV = "GCS_PLANNER_TEST_REDIS_URL"
+DEFAULT_REDIS_URL = "redis://127.0.0.1:6379/0"
+
+
+def redis_url() -> str:
+    return os.environ.get(REDIS_URL_ENV, DEFAULT_REDIS_URL)
+
+
+def redis_unreachable_reason() -> str | None:
+    """None when the Redis server answers PING; else why not (for the skip or failure)."""
+    import redis
+
+    try:
+        client = redis.Redis.from_url(redis_url(), socket_connect_timeout=CONNECT_TIMEOUT_S)
+        try:
+            client.ping()
+        finally:
+            client.close()
+    except redis.RedisError as exc:
+        return f"Redis at {redis_url()} unreachable: {exc}"
+    return None
+
+
+def new_redis_prefix() -> str:
+    return f"gcsp-test-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+
+
+def delete_redis_keys(prefix: str) -> int:
+    """Delete every key of a deployment prefix (its own keys, the broker's and the results')."""
+    import redis
+
+    client = redis.Redis.from_url(redis_url(), socket_connect_timeout=CONNECT_TIMEOUT_S)
+    deleted = 0
+    try:
+        for pattern in (f"{prefix}:*", f"{prefix}.*"):
+            keys = list(client.scan_iter(match=pattern, count=1000))
+            if keys:
+                deleted += int(client.delete(*keys))
+    finally:
+        client.close()
+    return deleted

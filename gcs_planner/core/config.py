@@ -80,12 +80,46 @@ class Settings(BaseSettings):
     replan_on_infeasible: Literal["hold", "rtl", "continue"] = Field(
         default="hold", description="what a re-planned vehicle does when no safe path exists"
     )
+    broker_url: str | None = Field(
+        default=None,
+        description="scale-out mode: redis://host:6379/0 runs plans on Celery workers "
+        "(`gcs-planner worker`) and vehicle links in `gcs-planner vehicles`; unset: one process",
+    )
+    redis_prefix: str = Field(
+        default="gcs-planner",
+        min_length=1,
+        max_length=64,
+        pattern=r"^[A-Za-z0-9_.:-]+$",
+        description="prefix of every Redis key, channel and Celery queue of this deployment",
+    )
+    plan_lease_s: float = Field(
+        default=15.0, gt=0, le=600, description="a worker that stops renewing a plan's lease "
+        "this long is taken for dead: the plan runs again elsewhere",
+    )
+    sweep_interval_s: float = Field(
+        default=5.0, gt=0, le=600, description="how often queued plans lost by the broker and "
+        "plans of dead workers are re-enqueued",
+    )
 
     @field_validator("api_token")
     @classmethod
     def _empty_token_is_none(cls, value: SecretStr | None) -> SecretStr | None:
         if value is not None and not value.get_secret_value():
             return None
+        return value
+
+    @property
+    def scale_out(self) -> bool:
+        """Plans on Celery workers and vehicle links in their own process (a broker is set)."""
+        return self.broker_url is not None
+
+    @field_validator("broker_url")
+    @classmethod
+    def _redis_broker(cls, value: str | None) -> str | None:
+        if value is not None and not value:
+            return None
+        if value is not None and not value.startswith(("redis://", "rediss://")):
+            raise ValueError("must be a Redis URL: redis://host:6379/0")
         return value
 
     @property

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from pydantic import ValidationError
 
 from gcs_planner.core.config import (
     DB_FILE_NAME,
@@ -78,3 +79,13 @@ def test_bad_vehicle_configuration_is_named(tmp_path: Path) -> None:
     twice = Settings(vehicles=[VehicleConfig(name="a", url="x"), VehicleConfig(name="a", url="y")])
     with pytest.raises(ValueError, match="duplicate names a"):
         twice.all_vehicles()
+
+
+def test_scale_out_needs_a_redis_broker_url() -> None:
+    assert not Settings().scale_out
+    assert not Settings(broker_url="").scale_out  # an empty variable means unset
+    assert Settings(broker_url="redis://127.0.0.1:6379/0").scale_out
+    with pytest.raises(ValidationError, match="must be a Redis URL"):
+        Settings(broker_url="amqp://guest@127.0.0.1//")
+    with pytest.raises(ValidationError, match="redis_prefix"):
+        Settings(redis_prefix="two words")
