@@ -8,8 +8,8 @@ from fastapi import Depends, HTTPException, Request, status
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
 from gcs_planner.api.service import Service
+from gcs_planner.api.vehicle_backend import VehicleView
 from gcs_planner.storage.plans import PlanRecord
-from gcs_planner.vehicles.live_link import LiveLink
 
 _bearer = HTTPBearer(auto_error=False, description="required on write endpoints when configured")
 
@@ -50,12 +50,13 @@ def existing_plan(plan_id: str, service: ServiceDep) -> PlanRecord:
 PlanDep = Annotated[PlanRecord, Depends(existing_plan)]
 
 
-def existing_vehicle(name: str, service: ServiceDep) -> LiveLink:
-    """The live link of a configured vehicle (404 for a name that is not configured)."""
+def existing_vehicle(name: str, service: ServiceDep) -> VehicleView:
+    """The live link of a configured vehicle, or its mirror in scale-out mode (404 for a name
+    that is not configured)."""
     link = service.links.get(name)
     if link is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"no configured vehicle {name!r}")
     return link
 
 
-VehicleDep = Annotated[LiveLink, Depends(existing_vehicle)]
+VehicleDep = Annotated[VehicleView, Depends(existing_vehicle)]

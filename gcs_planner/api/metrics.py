@@ -22,6 +22,7 @@ from prometheus_client import (
     generate_latest,
 )
 
+from gcs_planner.api.plan_backend import queue_depths
 from gcs_planner.jobs.status import JobStatus
 from gcs_planner.storage.db import Database
 from gcs_planner.storage.plans import PlanRepository
@@ -159,7 +160,7 @@ router = APIRouter(tags=["metrics"])
 def metrics(request: Request) -> Response:
     """The Prometheus text format."""
     service = request.app.state.service
-    queue = service.plans.count_by_status(QUEUE_STATUSES)
+    queue = queue_depths(service.plans, service.pool)  # scale-out: `queued` is the broker's
     links = [(link.name, link.status().open) for link in service.links]
     body = service.metrics.render(queue, links)
     return Response(body, media_type=CONTENT_TYPE_LATEST)

@@ -24,21 +24,25 @@ from gcs_planner.api.isolation import IsolatedRunner, IsolationBusyError, Isolat
 from gcs_planner.api.limits import plan_request_errors
 from gcs_planner.api.metrics import MeteredPlanRepository, MeteredUploadRepository, ServiceMetrics
 from gcs_planner.api.models import PlanCreate
+from gcs_planner.api.plan_backend import PlanRunner, build_plan_backend, plans_to_resume
 from gcs_planner.api.roles import TokenBook
+from gcs_planner.api.vehicle_backend import (
+    VehicleOperations,
+    VehicleRegistry,
+    build_vehicle_backend,
+    settle_uploads,
+)
 from gcs_planner.core.config import Settings, VehicleConfig
-from gcs_planner.jobs.events import EventHub, record_event
+from gcs_planner.jobs.events import PlanEventHub, record_event
 from gcs_planner.jobs.plan_job import build_payload
-from gcs_planner.jobs.pool import PlanPool
 from gcs_planner.jobs.status import JobStatus
 from gcs_planner.jobs.uploads import UploadRunner
 from gcs_planner.jobs.worker import JobFn
-from gcs_planner.replan.policy import InfeasiblePolicy
 from gcs_planner.storage.audit import AuditRepository
 from gcs_planner.storage.db import Database, utc_now_iso
 from gcs_planner.storage.plans import PlanRecord, PlanRepository
 from gcs_planner.storage.terrains import TerrainRecord, TerrainRepository
 from gcs_planner.storage.uploads import UploadRepository
-from gcs_planner.vehicles.links import LinkOptions, VehicleLinks
 from gcs_planner.vehicles.replans import ReplanRunner
 
 LOG = logging.getLogger(__name__)
@@ -61,11 +65,12 @@ class Service:
     plans: PlanRepository = field(init=False)
     terrains: TerrainRepository = field(init=False)
     uploads: UploadRepository = field(init=False)
-    hub: EventHub = field(init=False)
-    pool: PlanPool = field(init=False)
+    hub: PlanEventHub = field(init=False)  # local, or Redis in scale-out mode (plan_backend)
+    pool: PlanRunner = field(init=False)  # the local pool, or the Celery plan queue
     uploader: UploadRunner = field(init=False)
     vehicles: dict[str, VehicleConfig] = field(init=False)
-    links: VehicleLinks = field(init=False)  # one live link per vehicle, for the service's run
+    links: VehicleRegistry = field(init=False)  # one live link per vehicle, or their mirror
+    operations: VehicleOperations = field(init=False)  # commands, mission reads, uploads, re-plans
     checker: IsolatedRunner = field(init=False)
     replans: ReplanRunner = field(init=False)  # re-plans of flying vehicles, in threads
     submit_lock: threading.Lock = field(init=False, default_factory=threading.Lock)
@@ -78,29 +83,18 @@ class Service:
         self.terrains = TerrainRepository(self.db)
         self.uploads = MeteredUploadRepository(self.db, self.metrics)
         self.audit = AuditRepository(self.db)
-        self.hub = EventHub()
-        self.pool = PlanPool(
-            self.plans,
-            self.hub,
-            self.job,
-            self.settings.workers,
-            niceness=self.settings.worker_niceness,
-        )
+        self.hub, self.pool = build_plan_backend(self.settings, self.plans, self.job)
         self.vehicles = {vehicle.name: vehicle for vehicle in self.settings.all_vehicles()}
-        self.links = VehicleLinks(self.vehicles.values(), LinkOptions.from_settings(self.settings))
-        self.uploader = UploadRunner(
-            self.uploads,
-            self.settings.upload_threads,
-            self.settings.upload_timeout_s,
-            clients=self.links.mission_client,  # uploads share each vehicle's live link
-        )
-        self.replans = ReplanRunner(
+        backend = build_vehicle_backend(  # scale-out: a mirror of `gcs-planner vehicles`
+            self.settings,
+            list(self.vehicles.values()),
             self.plans,
             self.uploads,
             self.terrains,
             self.hub,
-            InfeasiblePolicy(self.settings.replan_on_infeasible),
         )
+        self.links, self.uploader = backend.links, backend.uploader
+        self.replans, self.operations = backend.replans, backend.operations
         memory_bytes = (
             CHECKER_BASE_BYTES
             + CHECKER_BYTES_PER_CELL * self.settings.max_grid_cells
@@ -112,8 +106,8 @@ class Service:
         """Open the database, settle what a previous run left unfinished, start the workers."""
         self.db.create_schema()
         self.links.start()
-        requeue = self.replans.settle_after_restart(self.plans.recover_after_restart())
-        failed_uploads = self.uploads.recover_after_restart()
+        requeue = self.replans.settle_after_restart(plans_to_resume(self.settings, self.plans))
+        failed_uploads = settle_uploads(self.settings, self.uploads)
         self.pool.start()
         self.checker.start()
         for record in requeue:
@@ -126,6 +120,7 @@ class Service:
         self.uploader.stop()
         self.replans.stop()
         self.links.stop()
+        self.operations.close()
         self.checker.stop()
 
     # plans -------------------------------------------------------------------------------------

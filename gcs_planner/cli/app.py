@@ -25,6 +25,8 @@ from gcs_planner.cli import (
     schema,
     serve,
     vehicle,
+    vehicles_process,
+    worker,
 )
 from gcs_planner.cli.arguments import CliParser, Subparsers
 from gcs_planner.cli.errors import EXIT_BAD_INPUT, EXIT_FAILURE, BadInputError
@@ -39,6 +41,8 @@ COMMANDS: tuple[Callable[[Subparsers], None], ...] = (
     operate.register,  # monitor, command
     replan.register,
     serve.register,
+    worker.register,  # scale-out mode: a plan worker on Celery
+    vehicles_process.register,  # scale-out mode: the vehicle links' one owner
     db.register,  # db upgrade, db current
     demo.register,
     bench.register,

@@ -61,3 +61,8 @@ def make_celery(settings: Settings) -> PlannerCelery:
 
 def _register_tasks(app: PlannerCelery) -> None:
     """Each task module registers its tasks on the app (`register(app)`)."""
+    # The task modules import this one: they are imported here, not at the top.
+    from gcs_planner.distributed import plan_tasks, vehicle_tasks
+
+    plan_tasks.register(app)
+    vehicle_tasks.register(app)

@@ -74,6 +74,11 @@ class Names:
         """Held for a moment by the API replica whose sweep runs (one at a time)."""
         return f"{self.prefix}:sweep-lock"
 
+    # vehicles process (task C) ----------------------------------------------------------------
+    def vehicle_owner(self, vehicle: str) -> str:
+        """Which `gcs-planner vehicles` process runs the vehicle's link (a key with a TTL)."""
+        return f"{self.prefix}:vehicle:{vehicle}:owner"
+
     @property
     def pattern(self) -> str:
         """Every key of the deployment (what a test cleans up)."""

@@ -17,7 +17,7 @@ import secrets
 import threading
 from collections import OrderedDict, deque
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 from gcs_planner.storage.plans import PlanRecord
 
@@ -92,6 +92,20 @@ class Subscription:
         if self.queue.full():
             self.queue.get_nowait()
         self.queue.put_nowait(event)
+
+
+class PlanEventHub(Protocol):
+    """What the service and the SSE route need of a hub: this process's `EventHub`, or the
+    Redis hub of scale-out mode (`gcs_planner.distributed.events`), whose events cross
+    processes."""
+
+    def subscribe(self, plan_id: str, last_event_id: str | None = None) -> Subscription: ...
+
+    def unsubscribe(self, subscription: Subscription) -> None: ...
+
+    def subscriber_count(self, plan_id: str) -> int: ...
+
+    def publish(self, plan_id: str, event: dict[str, Any]) -> object: ...
 
 
 class EventHub:

@@ -22,6 +22,7 @@ from sqlalchemy.pool import NullPool
 
 BUSY_TIMEOUT_S = 10.0
 POOL_SIZE = 5
+CONNECT_TIMEOUT_S = 5  # PostgreSQL (libpq's default: wait forever)
 SUPPORTED_BACKENDS = ("sqlite", "postgresql")
 
 
@@ -100,7 +101,11 @@ class Database:
             sa.event.listen(engine, "connect", _sqlite_pragmas)
             return engine
         return sa.create_engine(
-            self.url, pool_size=POOL_SIZE, max_overflow=2 * POOL_SIZE, pool_pre_ping=True
+            self.url,
+            pool_size=POOL_SIZE,
+            max_overflow=2 * POOL_SIZE,
+            pool_pre_ping=True,
+            connect_args={"connect_timeout": CONNECT_TIMEOUT_S},  # a server away never hangs
         )
 
     def create_schema(self) -> None:

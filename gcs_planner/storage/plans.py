@@ -22,6 +22,8 @@ from gcs_planner.storage.schema import plan_artifacts, plans
 
 INTERRUPTED_REASON = "interrupted: the server stopped while this plan was running"
 ACTIVE = tuple(status.value for status in ACTIVE_STATUSES)
+PLAN_KIND = "plan"  # run by the worker pool, or the plan workers of scale-out mode
+REPLAN_KIND = "replan"
 
 
 @dataclass(frozen=True)
@@ -42,6 +44,11 @@ class PlanRecord:
     @property
     def finished(self) -> bool:
         return self.status.finished
+
+
+def plan_kind(request: dict[str, Any]) -> str:
+    """"replan": a re-plan of a flying vehicle (run where its link is); else "plan"."""
+    return REPLAN_KIND if "replan" in request else PLAN_KIND
 
 
 def _finite_or_none(value: float | None) -> float | None:
@@ -73,6 +80,7 @@ class PlanRepository:
                     updated_at=now,
                     status=JobStatus.QUEUED.value,
                     request_json=json.dumps(request),
+                    kind=plan_kind(request),
                 )
             )
 

@@ -42,6 +42,12 @@ plans = sa.Table(
     sa.Column("cancel_requested", sa.Boolean, nullable=False, server_default=sa.false()),
     sa.Column("report_json", sa.Text),
     sa.Column("error", sa.Text),
+    # scale-out mode (migration 0003): the run that holds a plan on a Celery worker
+    sa.Column("run_token", sa.Text),  # only this run may store progress and the final result
+    sa.Column("worker", sa.Text),  # "<celery node>/<pid>" of the process running it
+    sa.Column("lease_until", sa.Float),  # Unix time; renewed while it runs, else it is run again
+    sa.Column("attempts", sa.Integer, nullable=False, server_default="0"),  # runs started
+    sa.Column("kind", sa.Text, nullable=False, server_default="plan"),  # or "replan" (vehicles)
     sa.Index("plans_status", "status"),  # the first release's name
     sqlite_autoincrement=True,
 )

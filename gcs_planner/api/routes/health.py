@@ -1,4 +1,8 @@
-"""Liveness (`/healthz`) and readiness (`/readyz`: the database answers, the workers are up)."""
+"""Liveness (`/healthz`) and readiness (`/readyz`: the database answers, the workers are up).
+
+In scale-out mode `workers` means: the broker answers and at least one `gcs-planner worker`'s
+heartbeat is alive. Both checks have short timeouts, so /readyz answers 503 while a server is
+down (a restarting PostgreSQL, say) and 200 again by itself once it is back."""
 
 from __future__ import annotations
 

@@ -1,7 +1,9 @@
 """Re-plans of flying vehicles around pop-up threats (issue 12): `POST /v1/plans/{id}/replans`
 re-plans a plan uploaded to a vehicle; `POST /v1/vehicles/{name}/threats` reports threats and
 starts a re-plan only when the vehicle's remaining mission enters one. A re-plan is a new plan
-record (`GET /v1/plans/{new id}`), run by `gcs_planner.vehicles.replans.ReplanRunner`."""
+record (`GET /v1/plans/{new id}`), run by `gcs_planner.vehicles.replans.ReplanRunner` (in
+`gcs-planner vehicles` in scale-out mode, which also reads the vehicle's mission for a threat
+report: `service.operations`)."""
 
 from __future__ import annotations
 
@@ -23,6 +25,12 @@ from gcs_planner.api.models import (
     ThreatsReport,
 )
 from gcs_planner.api.service import RETRY_AFTER_S, Service
+from gcs_planner.api.vehicle_backend import (
+    FlownMission,
+    ReplanSpec,
+    VehicleOperationError,
+    VehicleView,
+)
 from gcs_planner.jobs.status import JobStatus
 from gcs_planner.jobs.uploads import redact_connection
 from gcs_planner.planning.errors import ScenarioError
@@ -30,20 +38,10 @@ from gcs_planner.planning.scenario import Threat, parse_scenario
 from gcs_planner.replan.conflict import Cylinder
 from gcs_planner.replan.planning import FAST_BUDGET
 from gcs_planner.storage.plans import PlanRecord
-from gcs_planner.vehicles.errors import LinkNotOpenError, VehicleSilentError
-from gcs_planner.vehicles.live_link import LiveLink
-from gcs_planner.vehicles.replans import (
-    ReplanJob,
-    is_flying,
-    load_plan_terrain,
-    remaining_conflict,
-)
+from gcs_planner.vehicles.replans import is_flying, load_plan_terrain, remaining_conflict
 from mission.items import MissionItem
-from mission.link.errors import MissionLinkError
-from mission.link.replace import profile_of
 
 router = APIRouter(prefix="/v1", tags=["replans"])
-CHECK_LOCK_TIMEOUT_S = 5.0  # a threat report waits this long for a re-plan under way
 _REFUSALS: dict[int | str, dict[str, Any]] = {
     401: {"model": ErrorMessage},
     404: {"model": ErrorMessage, "description": "no such plan or vehicle"},
@@ -96,6 +94,7 @@ def create_replan(body: ReplanCreate, record: PlanDep, service: ServiceDep) -> P
         **_REFUSALS,
         200: {"model": ThreatsAnswer, "description": "not_needed: the remaining path is clear"},
         503: {"model": ErrorMessage, "description": "the vehicle's mission cannot be read now"},
+        504: {"model": ErrorMessage, "description": "scale-out: `gcs-planner vehicles` is silent"},
     },
     dependencies=[WriteAccess],
 )
@@ -117,16 +116,8 @@ def report_threats(body: ThreatsReport, live: VehicleDep, service: ServiceDep) -
         raise HTTPException(
             status.HTTP_409_CONFLICT, f"plan {record.id} cannot be checked: {exc}"
         ) from None
-    lock = service.replans.vehicle_lock(live.name)
-    if not lock.acquire(timeout=CHECK_LOCK_TIMEOUT_S):
-        raise HTTPException(
-            status.HTTP_409_CONFLICT, f"a re-plan of vehicle {live.name!r} is under way"
-        )
-    try:
-        items, state, profile = _flown_mission(live)
-        conflict = remaining_conflict(state, profile, items, scenario, terrain, added)
-    finally:
-        lock.release()
+    flown = _flown_mission(service, live)
+    conflict = remaining_conflict(flown.state, flown.profile, flown.items, scenario, terrain, added)
     if conflict is None:
         answer = ThreatsAnswer(outcome="not_needed", vehicle=live.name, plan_id=record.id)
         return JSONResponse(answer.model_dump(mode="json"), status.HTTP_200_OK)
@@ -135,7 +126,7 @@ def report_threats(body: ThreatsReport, live: VehicleDep, service: ServiceDep) -
         particles=FAST_BUDGET.particles, iterations=FAST_BUDGET.iterations, nodes=FAST_BUDGET.nodes
     )
     change = _Change(body.threats, [], _changed_threats(service, record, body.threats, []), True)
-    plan_id = _admit(service, record, live, change, budget, items)
+    plan_id = _admit(service, record, live, change, budget, flown.items)
     answer = ThreatsAnswer(
         outcome="replanning",
         vehicle=live.name,
@@ -152,7 +143,7 @@ def report_threats(body: ThreatsReport, live: VehicleDep, service: ServiceDep) -
     return JSONResponse(answer.model_dump(mode="json"), status.HTTP_202_ACCEPTED)
 
 
-def _require_flying(live: LiveLink) -> None:
+def _require_flying(live: VehicleView) -> None:
     why = is_flying(live.state())
     if why is not None:
         raise HTTPException(status.HTTP_409_CONFLICT, f"vehicle {live.name!r} is not flying: {why}")
@@ -171,21 +162,21 @@ def _check_budget(service: Service, body: ReplanCreate) -> None:
         raise FieldError(errors)
 
 
-def _flown_mission(live: LiveLink) -> tuple[list[MissionItem], Any, str]:
-    """The mission the vehicle holds, its state and its profile; 503/409 when unreadable."""
+def _flown_mission(service: Service, live: VehicleView) -> FlownMission:
+    """The mission the vehicle holds, its state and its profile (not while a re-plan of it
+    runs: 409); 503/409 when unreadable, 504 when the vehicles process does not answer."""
     try:
-        link = live.connected_link()
-        with link.mission_client() as client:
-            items = list(client.download().items)
-        return items, live.state(), profile_of(link)
-    except (LinkNotOpenError, VehicleSilentError, MissionLinkError) as exc:
-        detail = redact_connection(f"cannot read the mission of vehicle {live.name!r}: {exc}",
-                                   live.vehicle.url)  # fmt: skip
-        raise HTTPException(
-            status.HTTP_503_SERVICE_UNAVAILABLE, detail, headers={"Retry-After": RETRY_AFTER_S}
-        ) from None
-    except ValueError as exc:  # an autopilot the in-flight replacement does not support
-        raise HTTPException(status.HTTP_409_CONFLICT, str(exc)) from None
+        return service.operations.download_mission(live.name)
+    except VehicleOperationError as exc:
+        raise _refused(live, exc) from None
+
+
+def _refused(live: VehicleView, exc: VehicleOperationError) -> HTTPException:
+    detail = redact_connection(exc.detail, live.vehicle.url)
+    retry = exc.status_code == status.HTTP_503_SERVICE_UNAVAILABLE
+    return HTTPException(
+        exc.status_code, detail, headers={"Retry-After": RETRY_AFTER_S} if retry else None
+    )
 
 
 def _cylinder(threat: Threat) -> Cylinder:
@@ -225,7 +216,7 @@ def _changed_threats(
 def _admit(
     service: Service,
     record: PlanRecord,
-    live: LiveLink,
+    live: VehicleView,
     change: _Change,
     budget: dict[str, Any],
     old_items: Sequence[MissionItem] | None = None,
@@ -256,17 +247,19 @@ def _admit(
             )
         plan_id = uuid.uuid4().hex
         service.plans.create(plan_id, request)
-    service.replans.submit(
-        ReplanJob(
-            plan_id=plan_id,
-            replan_of=record.id,
-            live=live,
-            request=request,
-            scenario=scenario,
-            added=tuple(_cylinder(t) for t in added),
-            removed=tuple(removed),
-            upload=upload,
-            old_items=tuple(old_items) if old_items is not None else None,
-        )
+    spec = ReplanSpec(
+        plan_id=plan_id,
+        replan_of=record.id,
+        vehicle=live.name,
+        request=request,
+        scenario=scenario,
+        added=tuple(_cylinder(t) for t in added),
+        removed=tuple(removed),
+        upload=upload,
+        old_items=tuple(old_items) if old_items is not None else None,
     )
+    try:
+        service.operations.submit_replan(spec)
+    except VehicleOperationError as exc:  # the re-plan is stored as failed
+        raise _refused(live, exc) from None
     return plan_id

@@ -6,6 +6,7 @@ from __future__ import annotations
 import uuid
 
 from fastapi import APIRouter, HTTPException, status
+from fastapi.responses import JSONResponse
 
 from gcs_planner.api.deps import PlanDep, ServiceDep, WriteAccess
 from gcs_planner.api.errors import FieldError, field_error
@@ -17,6 +18,7 @@ from gcs_planner.api.models import (
     UploadPart,
     UploadPublic,
 )
+from gcs_planner.api.vehicle_backend import VehicleOperationError
 from gcs_planner.core.config import VehicleConfig
 from gcs_planner.jobs.status import UploadStatus
 from gcs_planner.jobs.upload_parts import PART_EXPORTS, PART_NAMES
@@ -25,6 +27,7 @@ from gcs_planner.storage.uploads import UploadRecord
 
 router = APIRouter(prefix="/v1", tags=["uploads"])
 WAYPOINTS = "mission.waypoints"
+RETRY_AFTER_S = "5"
 
 
 def _public(record: UploadRecord, vehicle: VehicleConfig | None) -> UploadPublic:
@@ -83,10 +86,13 @@ def _part_texts(body: UploadCreate, record: PlanDep, service: ServiceDep) -> dic
         404: {"model": ErrorMessage},
         409: {"model": ErrorMessage, "description": "the plan has no mission to upload"},
         422: {"description": "an unknown vehicle, or a part the plan does not have"},
+        503: {"model": ErrorMessage, "description": "scale-out: the broker is unreachable"},
     },
     dependencies=[WriteAccess],
 )
-def create_upload(body: UploadCreate, record: PlanDep, service: ServiceDep) -> UploadCreated:
+def create_upload(
+    body: UploadCreate, record: PlanDep, service: ServiceDep
+) -> UploadCreated | JSONResponse:
     vehicle = service.vehicles.get(body.vehicle)
     if vehicle is None:
         known = ", ".join(sorted(service.vehicles)) or "none"
@@ -108,7 +114,15 @@ def create_upload(body: UploadCreate, record: PlanDep, service: ServiceDep) -> U
     parts = _part_texts(body, record, service)
     upload_id = uuid.uuid4().hex
     service.uploads.create(upload_id, record.id, vehicle.name)
-    service.uploader.submit(upload_id, vehicle, waypoints.decode("utf-8"), parts)
+    try:
+        service.operations.submit_upload(upload_id, vehicle, waypoints.decode("utf-8"), parts)
+    except VehicleOperationError as exc:  # the upload is stored as failed
+        detail = redact_connection(exc.detail, vehicle.url)
+        return JSONResponse(
+            ErrorMessage(detail=detail).model_dump(),
+            exc.status_code,
+            headers={"Retry-After": RETRY_AFTER_S},
+        )
     return UploadCreated(id=upload_id, status=UploadStatus.QUEUED)
 
 

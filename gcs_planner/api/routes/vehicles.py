@@ -1,6 +1,9 @@
 """The vehicles configured on the server (never taken from a request): their configuration, the
 state the service follows over each vehicle's live link (also as server-sent events), the
-recent track, and the operator's commands. No answer shows a vehicle's connection string."""
+recent track, and the operator's commands. No answer shows a vehicle's connection string.
+
+In scale-out mode the state and track are those `gcs-planner vehicles` publishes, and a command
+runs there (`service.operations`); the answers are the same."""
 
 from __future__ import annotations
 
@@ -27,18 +30,10 @@ from gcs_planner.api.models import (
     VehicleStatePublic,
     VehicleTrack,
 )
+from gcs_planner.api.vehicle_backend import VehicleOperationError, VehicleView
 from gcs_planner.core.config import VehicleConfig
 from gcs_planner.jobs.uploads import redact_connection
-from gcs_planner.vehicles.commands import run_command
-from gcs_planner.vehicles.errors import LinkNotOpenError, VehicleSilentError
 from gcs_planner.vehicles.feed import follow
-from gcs_planner.vehicles.live_link import LiveLink
-from mission.link.commands import (
-    CommandRejectedError,
-    CommandTimeoutError,
-    CommandUnsupportedError,
-)
-from mission.link.errors import MissionLinkError
 from mission.link.telemetry import VehicleState
 
 router = APIRouter(prefix="/v1", tags=["vehicles"])
@@ -77,7 +72,11 @@ def get_vehicle(live: VehicleDep) -> VehicleDetail:
     )
 
 
-@router.get("/vehicles/{name}/track", response_model=VehicleTrack, responses=_NOT_FOUND)
+@router.get(
+    "/vehicles/{name}/track",
+    response_model=VehicleTrack,
+    responses={**_NOT_FOUND, 503: {"model": ErrorMessage, "description": "track unreadable"}},
+)
 def vehicle_track(
     live: VehicleDep,
     since_s: Annotated[
@@ -89,9 +88,13 @@ def vehicle_track(
             "(e.g. the `now_s` of the previous answer)",
         ),
     ] = None,
-) -> VehicleTrack:
+) -> VehicleTrack | JSONResponse:
     """The vehicle's recent positions, oldest first, from a ring buffer of `capacity`."""
     now_s = time.time()
+    try:
+        track = live.track.since(since_s)
+    except VehicleOperationError as exc:  # scale-out: Redis holds the track
+        return _failure(live, exc.status_code, exc.detail)
     points = [
         TrackPointPublic(
             t_s=point.t_s,
@@ -100,7 +103,7 @@ def vehicle_track(
             alt_amsl_m=point.alt_amsl_m,
             alt_rel_m=point.alt_rel_m,
         )
-        for point in live.track.since(since_s)
+        for point in track
     ]
     return VehicleTrack(vehicle=live.name, now_s=now_s, capacity=live.track.capacity, points=points)
 
@@ -146,18 +149,9 @@ def vehicle_command(
     """Run a command on the vehicle over its live link; 200 once it answers ACCEPTED."""
     _check_seq(body)
     try:
-        reply = run_command(live, body.command, body.seq, service.links.command_policy)
-    except CommandRejectedError as exc:
-        return _failure(live, status.HTTP_409_CONFLICT, str(exc), exc.result_name)
-    except CommandUnsupportedError as exc:
-        return _failure(live, status.HTTP_409_CONFLICT, str(exc), None)
-    except (VehicleSilentError, CommandTimeoutError) as exc:
-        return _failure(live, status.HTTP_504_GATEWAY_TIMEOUT, str(exc))
-    except LinkNotOpenError as exc:
-        return _failure(live, status.HTTP_503_SERVICE_UNAVAILABLE, str(exc))
-    except MissionLinkError as exc:  # the link ended during the command
-        detail = f"the link to vehicle {live.name!r} failed during the command: {exc}"
-        return _failure(live, status.HTTP_503_SERVICE_UNAVAILABLE, detail)
+        reply = service.operations.command(live.name, body.command, body.seq)
+    except VehicleOperationError as exc:
+        return _failure(live, exc.status_code, exc.detail, exc.result)
     return CommandResult(
         vehicle=live.name,
         command=body.command,
@@ -177,7 +171,7 @@ def _check_seq(body: CommandCreate) -> None:
         raise FieldError([field_error(("body", "seq"), reason, "extra_forbidden")])
 
 
-def _failure(live: LiveLink, code: int, detail: str, result: str | None = None) -> JSONResponse:
+def _failure(live: VehicleView, code: int, detail: str, result: str | None = None) -> JSONResponse:
     detail = redact_connection(detail, live.vehicle.url)
     if code == status.HTTP_409_CONFLICT:
         return JSONResponse(CommandRefusal(detail=detail, result=result).model_dump(), code)

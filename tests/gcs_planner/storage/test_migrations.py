@@ -90,7 +90,7 @@ def test_upgrading_twice_changes_nothing(database_url: str) -> None:
     db.create_schema()
     PlanRepository(db).create("p", {})
     db.create_schema()
-    assert migrate.current_revision(db) == migrate.head_revision() == "0002"
+    assert migrate.current_revision(db) == migrate.head_revision() == "0003"
     assert PlanRepository(db).get("p") is not None
     db.dispose()
 
