@@ -98,7 +98,7 @@ def _lease_out(now_s: float) -> sa.ColumnElement[bool]:
 
 # Re-plans run in `gcs-planner vehicles` (their jobs are on the vehicle's queue, without a lease),
 # which settles its own (`distributed.vehicle_settle`): the sweep must never enqueue them as plans.
-_NOT_A_REPLAN = ~plans.c.request_json.contains('"replan": {', autoescape=True)
+_NOT_A_REPLAN = plans.c.kind == PLAN_KIND
 
 
 class PlanRunRepository:
