@@ -12,8 +12,9 @@ Measured from this process over loopback HTTP, each plan followed by its SSE str
 2. a burst of `--plans` plans posted at once: plans per minute, queue wait (202 to the `running`
    event) p50/p99, and the p99 of GET /healthz and GET /v1/plans/{id} sent meanwhile;
 3. database transactions (pg_stat_database) and Redis commands (INFO commandstats) per plan in
-   the burst; and from a pgbench and a redis-benchmark run on this machine, how many worker
-   machines like this one (2 workers) one PostgreSQL and one Redis carry.
+   the idle phase (each plan followed by one SSE client); and from a pgbench and a
+   redis-benchmark run on this machine, how many worker machines like this one (2 workers) one
+   PostgreSQL and one Redis carry.
 
     .venv/bin/python bench/scale.py [--plans 24] [--sequential 8] [--quick]
 
@@ -153,15 +154,17 @@ def _post(deploy: Deployment, seed: int) -> tuple[str, PlanTiming, threading.Thr
     return plan_id, timing, follower
 
 
-def sequential_latency(deploy: Deployment, plans: int) -> list[float]:
-    """POST to final event, one plan at a time (after one warm-up plan)."""
-    latencies = []
+def sequential_latency(deploy: Deployment, plans: int) -> tuple[list[float], list[float]]:
+    """POST to the `running` event, and POST to the final event, one plan at a time (after
+    one warm-up plan)."""
+    to_running, to_final = [], []
     for seed in range(plans + 1):
         _, timing, follower = _post(deploy, 1000 + seed)
         follower.join(WAIT_S)
-        if seed > 0 and timing.final_s is not None:
-            latencies.append(timing.final_s - timing.posted_s)
-    return latencies
+        if seed > 0 and timing.final_s is not None and timing.running_s is not None:
+            to_running.append(timing.running_s - timing.posted_s)
+            to_final.append(timing.final_s - timing.posted_s)
+    return to_running, to_final
 
 
 def _api_latencies(deploy: Deployment, plan_id: str, stop: threading.Event) -> list[float]:
@@ -195,7 +198,6 @@ def _redis_calls() -> int:
 
 
 def burst(deploy: Deployment, plans: int) -> dict[str, Any]:
-    commits_before, calls_before = _pg_commits(deploy.database), _redis_calls()
     started_s = time.perf_counter()
     posted = [_post(deploy, seed) for seed in range(plans)]
     stop = threading.Event()
@@ -208,9 +210,6 @@ def burst(deploy: Deployment, plans: int) -> dict[str, Any]:
         follower.join(WAIT_S)
     stop.set()
     prober.join(60)
-    time.sleep(1.0)  # the statistics collector flushes about once a second
-    commits = _pg_commits(deploy.database) - commits_before
-    calls = _redis_calls() - calls_before
     timings = [timing for _, timing, _ in posted]
     finals = [t.final_s for t in timings if t.final_s is not None]
     waits = [t.running_s - t.posted_s for t in timings if t.running_s is not None]
@@ -221,8 +220,22 @@ def burst(deploy: Deployment, plans: int) -> dict[str, Any]:
         "wait_p99_s": percentile(waits, 0.99),
         "api_p99_ms": 1000 * percentile(api, 0.99),
         "api_requests": len(api),
-        "db_tx_per_plan": commits / plans,
-        "redis_cmds_per_plan": calls / plans,
+    }
+
+
+def operations_per_plan(deploy: Deployment, plans: int) -> dict[str, Any]:
+    """The idle phase, counted: database transactions and Redis commands per plan (each plan
+    followed by one SSE client, as the burst's are; no other requests)."""
+    commits_before, calls_before = _pg_commits(deploy.database), _redis_calls()
+    to_running, to_final = sequential_latency(deploy, plans)
+    time.sleep(1.0)  # the statistics collector flushes about once a second
+    commits = _pg_commits(deploy.database) - commits_before
+    calls = _redis_calls() - calls_before
+    return {
+        "idle_running_p50_s": percentile(to_running, 0.5),
+        "idle_p50_s": percentile(to_final, 0.5),
+        "db_tx_per_plan": commits / (plans + 1),
+        "redis_cmds_per_plan": calls / (plans + 1),
     }
 
 
@@ -252,7 +265,8 @@ def redis_capacity_ops() -> float:
 
 def table(rows: list[dict[str, Any]], overhead: dict[int, float]) -> str:
     lines = [
-        "| mode | workers | plans/min | queue wait p50 / p99 (ms) | idle latency p50 (ms) "
+        "| mode | workers | plans/min | queue wait p50 / p99 (ms) | idle: to running / to end "
+        "p50 (ms) "
         "| API p99 busy (ms) | DB tx / plan | Redis cmds / plan |",
         "|---|---|---|---|---|---|---|---|",
     ]
@@ -260,7 +274,8 @@ def table(rows: list[dict[str, Any]], overhead: dict[int, float]) -> str:
         lines.append(
             f"| {row['mode']} | {row['workers']} | {row['plans_per_min']:.1f} "
             f"| {1000 * row['wait_p50_s']:.0f} / {1000 * row['wait_p99_s']:.0f} "
-            f"| {1000 * row['idle_p50_s']:.0f} | {row['api_p99_ms']:.1f} "
+            f"| {1000 * row['idle_running_p50_s']:.0f} / {1000 * row['idle_p50_s']:.0f} "
+            f"| {row['api_p99_ms']:.1f} "
             f"| {row['db_tx_per_plan']:.1f} | {row['redis_cmds_per_plan']:.1f} |"
         )
     lines.append("")
@@ -290,10 +305,10 @@ def capacity(rows: list[dict[str, Any]], pg_tps: float, redis_ops: float) -> str
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--plans", type=int, default=24, help="plans in each burst")
-    parser.add_argument("--sequential", type=int, default=8, help="plans timed one at a time")
-    parser.add_argument("--quick", action="store_true", help="6 plans, 3 sequential, 1 worker")
+    parser.add_argument("--sequential", type=int, default=12, help="plans timed one at a time")
+    parser.add_argument("--quick", action="store_true", help="6 plans, 6 sequential, 1 worker")
     args = parser.parse_args()
-    plans, sequential = (6, 3) if args.quick else (args.plans, args.sequential)
+    plans, sequential = (6, 6) if args.quick else (args.plans, args.sequential)
     worker_counts = (1,) if args.quick else (1, 2)
     pg_prefix = services.new_prefix()
     rows: list[dict[str, Any]] = []
@@ -301,10 +316,9 @@ def main() -> int:
         for workers in worker_counts:
             for mode in ("embedded", "celery"):
                 with deployment(mode, workers, pg_prefix) as deploy:
-                    idle = sequential_latency(deploy, sequential)
+                    idle = operations_per_plan(deploy, sequential)
                     result = burst(deploy, plans)
-                rows.append({"mode": mode, "workers": workers,
-                             "idle_p50_s": percentile(idle, 0.5), **result})  # fmt: skip
+                rows.append({"mode": mode, "workers": workers, **idle, **result})
                 print(f"{mode} x{workers}: {result}", file=sys.stderr)
         pg_tps = pg_capacity_tps(pg_prefix, 5 if args.quick else 15)
     finally:
