@@ -67,3 +67,10 @@ def redis_prefix() -> Iterator[str]:
         yield prefix
     finally:
         services.delete_redis_keys(prefix)
+
+
+@pytest.fixture
+def postgres_url(postgres_session: str) -> str:
+    """A fresh, empty PostgreSQL database (the database scale-out deployments run on), for the
+    process-level tests that need not run twice; the storage they use runs on both databases."""
+    return services.create_database(postgres_session)

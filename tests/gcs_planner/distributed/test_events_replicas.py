@@ -28,8 +28,10 @@ Event = tuple[str, str, dict[str, Any]]  # (id, name, data)
 
 
 @pytest.fixture
-def settings(tmp_path: Path, database_url: str, redis_prefix: str) -> Settings:
-    return scale_settings(tmp_path, database_url, redis_prefix)
+def settings(tmp_path: Path, postgres_url: str, redis_prefix: str) -> Settings:
+    """PostgreSQL only: these run real worker processes; the storage they use is tested on
+    both databases (test_plan_runs.py)."""
+    return scale_settings(tmp_path, postgres_url, redis_prefix)
 
 
 @pytest.fixture

@@ -38,8 +38,10 @@ from tests.gcs_planner.jobs.procs import still_running_after
 
 
 @pytest.fixture
-def settings(tmp_path: Path, database_url: str, redis_prefix: str) -> Settings:
-    return scale_settings(tmp_path, database_url, redis_prefix)
+def settings(tmp_path: Path, postgres_url: str, redis_prefix: str) -> Settings:
+    """PostgreSQL only: these run real worker processes; the storage they use is tested on
+    both databases (test_plan_runs.py)."""
+    return scale_settings(tmp_path, postgres_url, redis_prefix)
 
 
 @pytest.fixture
@@ -156,10 +158,10 @@ def test_a_killed_worker_s_plan_ends_on_the_other_worker(
 
 
 def test_a_killed_pool_process_is_redelivered_and_taken_over_at_once(
-    tmp_path: Path, database_url: str, redis_prefix: str
+    tmp_path: Path, postgres_url: str, redis_prefix: str
 ) -> None:
     # A lease far longer than the test's waits: the plan must not wait for it to run out.
-    settings = scale_settings(tmp_path, database_url, redis_prefix, plan_lease_s=600.0)
+    settings = scale_settings(tmp_path, postgres_url, redis_prefix, plan_lease_s=600.0)
     plans = Plans(settings)
     try:
         with replica(settings) as api, workers(settings, concurrency=1):
