@@ -19,9 +19,10 @@ from typing import TYPE_CHECKING, Any
 from gcs_planner.cli.arguments import Subparsers, add_command, choice
 from gcs_planner.cli.choices import LOG_LEVELS
 from gcs_planner.cli.errors import EXIT_FAILURE, EXIT_OK, BadInputError
+from gcs_planner.cli.service_settings import add_vehicle_options, settings_with_vehicles
 
 if TYPE_CHECKING:
-    from gcs_planner.core.config import Settings, VehicleConfig
+    from gcs_planner.core.config import Settings
 
 GRACEFUL_SHUTDOWN_S = 5
 
@@ -47,14 +48,7 @@ def register(subparsers: Subparsers) -> None:
         "--data-dir", type=Path, help="folder of the default database (default: ./data)"
     )
     parser.add_argument("--workers", type=int, help="plan worker processes (default: 1)")
-    parser.add_argument(
-        "--vehicle",
-        action="append",
-        default=[],
-        metavar="NAME=URL[,profile]",
-        help="a vehicle to upload to (repeatable), e.g. copter=udpout:127.0.0.1:14550,ardupilot",
-    )
-    parser.add_argument("--vehicles-file", type=Path, help="TOML or JSON file with [[vehicles]]")
+    add_vehicle_options(parser, "upload to")
     parser.add_argument(
         "--log-level", type=choice, choices=LOG_LEVELS, default="info", help="uvicorn's log level"
     )
@@ -63,10 +57,6 @@ def register(subparsers: Subparsers) -> None:
 
 def settings_from_args(args: argparse.Namespace) -> Settings:
     """The environment's settings with the command line's options on top."""
-    from pydantic import ValidationError
-
-    from gcs_planner.core.config import Settings, parse_vehicle_option
-
     if not 0 < args.port < 65536:
         raise BadInputError(f"--port {args.port}: must be 1..65535")
     overrides: dict[str, Any] = {}
@@ -74,32 +64,7 @@ def settings_from_args(args: argparse.Namespace) -> Settings:
         value = getattr(args, option)
         if value is not None:
             overrides[name] = value
-    if args.vehicles_file is not None:
-        overrides["vehicles_file"] = args.vehicles_file
-    try:
-        vehicles = [parse_vehicle_option(text) for text in args.vehicle]
-        settings = Settings(**overrides)
-        if vehicles:
-            settings = settings.model_copy(update={"vehicles": [*settings.vehicles, *vehicles]})
-        check_vehicle_urls(settings.all_vehicles())
-    except ValidationError as exc:
-        first = exc.errors()[0]
-        field = ".".join(str(part) for part in first["loc"])
-        raise BadInputError(f"setting {field}: {first['msg']}") from None
-    except ValueError as exc:
-        raise BadInputError(str(exc)) from None
-    return settings
-
-
-def check_vehicle_urls(vehicles: list[VehicleConfig]) -> None:
-    """Refuse at start a vehicle whose connection string could never be opened."""
-    from mission.link.urls import parse_url
-
-    for vehicle in vehicles:
-        try:
-            parse_url(vehicle.url)
-        except ValueError as exc:
-            raise BadInputError(f"vehicle {vehicle.name}: {exc}") from None
+    return settings_with_vehicles(args, overrides)
 
 
 def check_database(target: Path | str) -> str:

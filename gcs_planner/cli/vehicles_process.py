@@ -12,12 +12,12 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
-from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from gcs_planner.cli.arguments import Subparsers, add_command, choice
 from gcs_planner.cli.choices import LOG_LEVELS
 from gcs_planner.cli.errors import EXIT_FAILURE, BadInputError
+from gcs_planner.cli.service_settings import add_vehicle_options, settings_with_vehicles
 
 if TYPE_CHECKING:
     from gcs_planner.core.config import Settings
@@ -33,14 +33,7 @@ def register(subparsers: Subparsers) -> None:
         "Redis; API replicas never open a link.\nExit 1 when Redis is unreachable or another "
         "`gcs-planner vehicles` runs a vehicle, 2 on bad settings.",
     )
-    parser.add_argument(
-        "--vehicle",
-        action="append",
-        default=[],
-        metavar="NAME=URL[,profile]",
-        help="a vehicle to run (repeatable), e.g. copter=udpout:127.0.0.1:14550,ardupilot",
-    )
-    parser.add_argument("--vehicles-file", type=Path, help="TOML or JSON file with [[vehicles]]")
+    add_vehicle_options(parser, "run")
     parser.add_argument(
         "--log-level", type=choice, choices=LOG_LEVELS, default="info", help="the log level"
     )
@@ -49,37 +42,17 @@ def register(subparsers: Subparsers) -> None:
 
 def settings_from_args(args: argparse.Namespace) -> Settings:
     """The environment's settings with the command line's vehicles on top."""
-    from pydantic import ValidationError
-
-    from gcs_planner.cli.serve import check_vehicle_urls
-    from gcs_planner.core.config import Settings, parse_vehicle_option
-
-    overrides: dict[str, Any] = {}
-    if args.vehicles_file is not None:
-        overrides["vehicles_file"] = args.vehicles_file
-    try:
-        vehicles = [parse_vehicle_option(text) for text in args.vehicle]
-        settings = Settings(**overrides)
-        if vehicles:
-            settings = settings.model_copy(update={"vehicles": [*settings.vehicles, *vehicles]})
-        configured = settings.all_vehicles()
-    except ValidationError as exc:
-        first = exc.errors()[0]
-        field = ".".join(str(part) for part in first["loc"])
-        raise BadInputError(f"setting {field}: {first['msg']}") from None
-    except ValueError as exc:
-        raise BadInputError(str(exc)) from None
+    settings = settings_with_vehicles(args, {})
     if settings.broker_url is None:
         raise BadInputError(
             "GCS_PLANNER_BROKER_URL is not set: `gcs-planner vehicles` runs the vehicle links "
             "of scale-out mode (redis://host:6379/0); without a broker `serve` runs them"
         )
-    if not configured:
+    if not settings.all_vehicles():
         raise BadInputError(
             "no vehicles configured: give --vehicle NAME=URL[,profile], --vehicles-file, "
             "GCS_PLANNER_VEHICLES or GCS_PLANNER_VEHICLES_FILE"
         )
-    check_vehicle_urls(configured)
     return settings
 
 
