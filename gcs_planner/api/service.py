@@ -22,7 +22,12 @@ from gcs_planner.api.checks import Refusal, TerrainSummary, check_scenario, summ
 from gcs_planner.api.errors import FieldError, field_error
 from gcs_planner.api.isolation import IsolatedRunner, IsolationBusyError, IsolationError
 from gcs_planner.api.limits import plan_request_errors
-from gcs_planner.api.metrics import MeteredPlanRepository, MeteredUploadRepository, ServiceMetrics
+from gcs_planner.api.metrics import (
+    MeteredPlanRepository,
+    MeteredUploadRepository,
+    ServiceMetrics,
+    service_metrics,
+)
 from gcs_planner.api.models import PlanCreate
 from gcs_planner.api.plan_backend import PlanRunner, build_plan_backend, plans_to_resume
 from gcs_planner.api.roles import TokenBook
@@ -77,11 +82,11 @@ class Service:
 
     def __post_init__(self) -> None:
         self.db = Database(self.settings.database)
-        self.metrics = ServiceMetrics()
+        self.metrics = service_metrics(self.settings)  # scale-out: the cluster's, from Redis
         self.tokens = TokenBook(self.settings)
-        self.plans = MeteredPlanRepository(self.db, self.metrics)
+        self.plans = MeteredPlanRepository(self.db, self.metrics.outcomes)
         self.terrains = TerrainRepository(self.db)
-        self.uploads = MeteredUploadRepository(self.db, self.metrics)
+        self.uploads = MeteredUploadRepository(self.db, self.metrics.outcomes)
         self.audit = AuditRepository(self.db)
         self.hub, self.pool = build_plan_backend(self.settings, self.plans, self.job)
         self.vehicles = {vehicle.name: vehicle for vehicle in self.settings.all_vehicles()}
@@ -122,6 +127,7 @@ class Service:
         self.links.stop()
         self.operations.close()
         self.checker.stop()
+        self.metrics.close()
 
     # plans -------------------------------------------------------------------------------------
 

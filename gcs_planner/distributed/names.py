@@ -79,6 +79,22 @@ class Names:
         """Which `gcs-planner vehicles` process runs the vehicle's link (a key with a TTL)."""
         return f"{self.prefix}:vehicle:{vehicle}:owner"
 
+    # cluster-wide metrics (task D: distributed/cluster_metrics.py) ----------------------------
+    @property
+    def metric_plan_outcomes(self) -> str:
+        """A hash: plans ended, by [algorithm, status], whichever process ended them."""
+        return f"{self.prefix}:metrics:plan-outcomes"
+
+    @property
+    def metric_plan_durations(self) -> str:
+        """A hash: the plan duration histogram by algorithm (bucket counts, sum, count)."""
+        return f"{self.prefix}:metrics:plan-durations"
+
+    @property
+    def metric_upload_outcomes(self) -> str:
+        """A hash: uploads finished, by [vehicle, outcome]."""
+        return f"{self.prefix}:metrics:upload-outcomes"
+
     @property
     def pattern(self) -> str:
         """Every key of the deployment (what a test cleans up)."""

@@ -17,13 +17,13 @@ from kombu.exceptions import KombuError, OperationalError
 
 from gcs_planner.core.config import Settings
 from gcs_planner.distributed.celery_app import PlannerCelery, make_celery
+from gcs_planner.distributed.cluster_metrics import ClusterMetrics, MeteredPlanRunRepository
 from gcs_planner.distributed.events import RedisEventHub, redis_client
 from gcs_planner.distributed.plan_tasks import Limits, enqueue_plan, record_publisher
 from gcs_planner.distributed.sweep import PlanSweep
 from gcs_planner.distributed.worker_process import live_workers
 from gcs_planner.jobs.pool import CANCELLED_REASON
 from gcs_planner.jobs.status import JobStatus
-from gcs_planner.storage.plan_runs import PlanRunRepository
 from gcs_planner.storage.plans import PlanRepository
 
 LOG = logging.getLogger(__name__)
@@ -42,7 +42,8 @@ class CeleryPlanQueue:
         self.app: PlannerCelery = make_celery(settings)
         self.names = self.app.names
         self.redis = redis_client(settings.broker_url, "gcs-planner-api")
-        self.runs = PlanRunRepository(plans.db)
+        # a plan cancelled while queued, or ended by the sweep, counts in the cluster metrics
+        self.runs = MeteredPlanRunRepository(plans.db, ClusterMetrics(self.redis, self.names))
         self.sweep = PlanSweep(
             self.runs,
             self.redis,

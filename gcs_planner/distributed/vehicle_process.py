@@ -18,9 +18,11 @@ import threading
 import uuid
 from typing import Any
 
+from gcs_planner.api.metrics import MeteredPlanRepository, MeteredUploadRepository
 from gcs_planner.api.vehicle_backend import LocalVehicleOperations, RelayHub
 from gcs_planner.core.config import Settings
 from gcs_planner.distributed.celery_app import make_celery
+from gcs_planner.distributed.cluster_metrics import ClusterMetrics
 from gcs_planner.distributed.events import RedisPlanEvents, redis_client
 from gcs_planner.distributed.names import Names
 from gcs_planner.distributed.vehicle_publisher import (
@@ -39,9 +41,7 @@ from gcs_planner.distributed.vehicle_tasks import (
 from gcs_planner.jobs.uploads import UploadRunner
 from gcs_planner.replan.policy import InfeasiblePolicy
 from gcs_planner.storage.db import Database
-from gcs_planner.storage.plans import PlanRepository
 from gcs_planner.storage.terrains import TerrainRepository
-from gcs_planner.storage.uploads import UploadRepository
 from gcs_planner.vehicles.links import LinkOptions, VehicleLinks
 from gcs_planner.vehicles.replans import ReplanRunner
 
@@ -59,8 +59,9 @@ class VehiclesProcess:
         self.owner = f"{socket.gethostname()}/{os.getpid()}/{uuid.uuid4().hex[:8]}"
         self.redis = redis_client(settings.broker_url)
         self.db = Database(settings.database)
-        self.plans = PlanRepository(self.db)
-        self.uploads = UploadRepository(self.db)
+        self.metrics = ClusterMetrics(self.redis, self.names)  # re-plans and uploads end here
+        self.plans = MeteredPlanRepository(self.db, self.metrics)
+        self.uploads = MeteredUploadRepository(self.db, self.metrics)
         hub = RelayHub(RedisPlanEvents(self.redis, self.names))
         self.links = VehicleLinks(self.vehicles, LinkOptions.from_settings(settings))
         uploader = UploadRunner(

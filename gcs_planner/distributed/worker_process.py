@@ -20,12 +20,12 @@ from typing import Any
 import redis
 
 from gcs_planner.core.config import Settings
+from gcs_planner.distributed.cluster_metrics import ClusterMetrics, MeteredPlanRunRepository
 from gcs_planner.distributed.events import RedisPlanEvents, redis_client
 from gcs_planner.distributed.names import Names
 from gcs_planner.jobs import lifeline
 from gcs_planner.jobs.worker import lower_priority
 from gcs_planner.storage.db import Database
-from gcs_planner.storage.plan_runs import PlanRunRepository
 from gcs_planner.storage.plans import PlanRepository
 
 LOG = logging.getLogger(__name__)
@@ -38,9 +38,10 @@ class WorkerResources:
     names: Names
     db: Database
     plans: PlanRepository
-    runs: PlanRunRepository
+    runs: MeteredPlanRunRepository
     redis: redis.Redis
     events: RedisPlanEvents
+    metrics: ClusterMetrics  # what this process's runs ended as, counted in Redis
 
 
 class ProcessResources:
@@ -66,14 +67,16 @@ class ProcessResources:
         names = Names(settings.redis_prefix)
         db = Database(settings.database)
         client = redis_client(settings.broker_url, "gcs-planner-worker")
+        metrics = ClusterMetrics(client, names)
         return WorkerResources(
             settings=settings,
             names=names,
             db=db,
             plans=PlanRepository(db),
-            runs=PlanRunRepository(db),
+            runs=MeteredPlanRunRepository(db, metrics),
             redis=client,
             events=RedisPlanEvents(client, names),
+            metrics=metrics,
         )
 
 

@@ -6,7 +6,8 @@ send them), writes progress to the database (guarded by the run token), renews t
 every lease/3 and watches for cancellation: the plan's Redis cancel key (every
 `CANCEL_POLL_S`) and the database flag (at each renewal, which also covers a Redis that lost
 the key). The progress callback raises `PlanCancelled` once cancellation was seen, or once the
-run lost its lease to another run: then this run stores nothing.
+run lost its lease to another run: then this run stores nothing. Only the run whose final
+result is stored counts it in the cluster metrics (`store_final`).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from typing import Any, TypeVar
 import redis
 from sqlalchemy.exc import SQLAlchemyError
 
+from gcs_planner.api.metrics import algorithm_of
 from gcs_planner.distributed.plan_tasks import Limits, claim_plan, record_publisher
 from gcs_planner.distributed.worker_process import WorkerResources
 from gcs_planner.jobs.events import plan_event
@@ -146,6 +148,7 @@ def execute_plan(resources: WorkerResources, plan_id: str, limits: Limits, worke
     token = _retrying(
         plan_id, lambda: claim_plan(resources.runs, publish_record, plan_id, worker, lease_s)
     )
+    started_s = time.monotonic()  # the run's start: its duration ends at its final status
     record = resources.plans.get(plan_id) if token is not None else None
     if token is None or record is None:
         return "dropped"
@@ -167,23 +170,45 @@ def execute_plan(resources: WorkerResources, plan_id: str, limits: Limits, worke
         return "superseded"
     if monitor.shared.cancelled:  # as the local pool: a cancel that came late still cancels
         outcome = JobOutcome(status=JobStatus.CANCELLED, error=CANCELLED_REASON)
-    runs = resources.runs
+    run = FinishedRun(plan_id, token, algorithm_of(record.request), started_s)
+    if not store_final(resources, run, outcome, progress.last):
+        return "superseded"
+    publish_record(plan_id)
+    return str(outcome.status)
+
+
+@dataclass(frozen=True)
+class FinishedRun:
+    plan_id: str
+    token: str
+    algorithm: str
+    started_s: float  # time.monotonic() when this run claimed the plan
+
+
+def store_final(
+    resources: WorkerResources,
+    run: FinishedRun,
+    outcome: JobOutcome,
+    progress: tuple[int, int, float] | None = None,
+) -> bool:
+    """Store the run's final result, and count it (cluster metrics) only when this run's guarded
+    UPDATE stored it: however often the plan was delivered or taken over, it counts once."""
     stored = _retrying(
-        plan_id,
-        lambda: runs.finish_run(
-            plan_id,
-            token,
+        run.plan_id,
+        lambda: resources.runs.finish_run(
+            run.plan_id,
+            run.token,
             outcome.status,
             outcome.report,
             outcome.error,
             outcome.artifacts,
-            progress=progress.last,
+            progress=progress,
         ),
     )
-    if not stored:
-        return "superseded"
-    publish_record(plan_id)
-    return str(outcome.status)
+    if stored:
+        seconds = time.monotonic() - run.started_s
+        resources.metrics.record_plan(run.algorithm, outcome.status, seconds)
+    return stored
 
 
 def _outcome(plan_id: str, payload: dict[str, Any], progress: RunProgress) -> JobOutcome:
