@@ -153,7 +153,7 @@ def timeline_lines(result: ReplanResult) -> list[str]:
             lines.append(f"  {name:<13} -")
             continue
         offset = datetime.fromisoformat(value) - datetime.fromisoformat(requested)
-        lines.append(f"  {name:<13} +{offset.total_seconds():6.3f} s   {value}")
+        lines.append(f"  {name:<13} {offset.total_seconds():+7.3f} s   {value}")
     if result.procedure:
         lines.append(f"  procedure     {' -> '.join(result.procedure)}")
     lines.append(f"  outcome       {result.outcome}: {result.reason}")

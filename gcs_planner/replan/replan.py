@@ -3,35 +3,45 @@ new threats touch what it still has to fly, plan a new path from where it will b
 new mission takes over, and (with `upload`) replace its mission safely
 (`mission.link.replace`), applying the infeasible policy when no safe path exists.
 
+It is urgent: the latest position report is used without waiting for the next (moved on by
+its velocity over its age), commands go out on the urgent timer, and a vehicle left flying
+while the new mission is planned and uploaded is held by a `HoldGuard` at the deadline the
+plan assumed (`safety.takeover_deadline_s`).
+
 The result's `timeline` holds ISO times: `requested_at`, `position_at` (the telemetry used),
 `planned_at`, `uploaded_at`, `active_at` (None for what did not happen).
 """
 
 from __future__ import annotations
 
-import math
-import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime, timedelta
 from typing import Any
 
-import numpy as np
-
 from gcs_planner.planning.planner import PlanOptions
 from gcs_planner.planning.scenario import Scenario
 from gcs_planner.planning.terrain import Terrain
-from gcs_planner.replan.conflict import Conflict, Cylinder, FloatArray, first_conflict
-from gcs_planner.replan.mission_map import map_mission
+from gcs_planner.replan.conflict import Conflict, Cylinder, first_conflict
+from gcs_planner.replan.fix import Fix, ground_at, read_fix
+from gcs_planner.replan.mission_map import FlownMission, map_mission
 from gcs_planner.replan.planning import FAST_BUDGET, NewPlan, changed_scenario, plan_from
 from gcs_planner.replan.policy import InfeasiblePolicy, apply_policy
-from gcs_planner.replan.start import StartPoint, project_start, turn_angle_deg, turn_radius_m
+from gcs_planner.replan.safety import takeover_deadline_s, within_reach
+from gcs_planner.replan.start import STOPPED_M_S, StartPoint, project_start, turn_angle_deg
 from mission.geodesy import LocalFrame
 from mission.items import MissionItem
 from mission.link.errors import MissionLinkError
-from mission.link.messages import GlobalPositionInt, Message
-from mission.link.replace import ReplaceOutcome, hold, profile_of, replace_mission
+from mission.link.replace import (
+    DEADLINE_HOLD,
+    HoldGuard,
+    ReplaceOutcome,
+    hold,
+    profile_of,
+    replace_mission,
+    urgent_policy,
+)
 from mission.link.telemetry import VehicleState
 from mission.link.vehicle_link import VehicleLink
 
@@ -42,7 +52,9 @@ STOP_TIMEOUT_S = 3.0
 @dataclass(frozen=True)
 class ReplanRequest:
     """`time_scale`: vehicle seconds per wall-clock second (1 for a real vehicle; a mock's
-    speed-up), used to project the vehicle over the expected planning and upload time."""
+    speed-up), used to project the vehicle over the expected planning and upload time (wall
+    seconds) and to time the urgent commands. The latest position is used at once when it is
+    at most `max_position_age_s` old (wall seconds), else the next is waited for."""
 
     added: Sequence[Cylinder]
     removed: Sequence[int] = ()
@@ -54,6 +66,7 @@ class ReplanRequest:
     expected_upload_s: float = 0.5
     time_scale: float = 1.0
     position_timeout_s: float = 2.0
+    max_position_age_s: float = 0.5
 
 
 @dataclass
@@ -83,29 +96,6 @@ class ReplanResult:
         }  # fmt: skip
 
 
-class PositionWatch:
-    """The wall-clock arrival time of each `GLOBAL_POSITION_INT` from the vehicle."""
-
-    def __init__(self, link: VehicleLink) -> None:
-        self._system = link.target_system
-        self._arrived = threading.Condition()
-        self.count = 0
-        self.at_s: float | None = None
-        link.router.subscribe(self._on_message)
-
-    def _on_message(self, msg: Message) -> None:
-        if isinstance(msg, GlobalPositionInt) and msg.src_system == self._system:
-            with self._arrived:
-                self.count, self.at_s = self.count + 1, time.monotonic()
-                self._arrived.notify_all()
-
-    def wait_fresh(self, timeout_s: float) -> bool:
-        """Wait for a position report newer than the call; False after `timeout_s`."""
-        with self._arrived:
-            seen = self.count
-            return self._arrived.wait_for(lambda: self.count > seen, timeout_s)
-
-
 class _Timeline:
     def __init__(self) -> None:
         self._wall, self._mono = datetime.now(UTC), time.monotonic()
@@ -125,16 +115,28 @@ def replan_vehicle(
     terrain: Terrain,
     request: ReplanRequest,
     old_items: Sequence[MissionItem] | None = None,
-    watch: PositionWatch | None = None,
 ) -> ReplanResult:
     """Re-plan for the vehicle on `link`; never raises for link failures (outcome `failed`)."""
     timeline = _Timeline()
     result = ReplanResult(outcome=FAILED, replan_of=request.replan_of, timeline=timeline.times)
     try:
-        return _replan(link, scenario, terrain, request, old_items, watch, timeline, result)
+        return _replan(link, scenario, terrain, request, old_items, timeline, result)
     except MissionLinkError as exc:
         result.outcome, result.reason = FAILED, f"vehicle link: {exc}"
         return result
+
+
+@dataclass
+class _Context:
+    link: VehicleLink
+    request: ReplanRequest
+    timeline: _Timeline
+    result: ReplanResult
+    frame: LocalFrame
+    terrain: Terrain
+
+    def ground(self, x_m: float, y_m: float) -> float:
+        return ground_at(self.terrain, x_m, y_m)
 
 
 def _replan(
@@ -143,12 +145,10 @@ def _replan(
     terrain: Terrain,
     request: ReplanRequest,
     old_items: Sequence[MissionItem] | None,
-    watch: PositionWatch | None,
     timeline: _Timeline,
     result: ReplanResult,
 ) -> ReplanResult:
     profile = profile_of(link)
-    watch = watch or PositionWatch(link)
     if old_items is None:
         try:
             with link.mission_client() as client:
@@ -157,63 +157,100 @@ def _replan(
             return _unreadable(link, request, result, profile, exc)
     new_scenario = changed_scenario(scenario, request.added, request.removed)
     frame = LocalFrame(scenario.origin.lat_deg, scenario.origin.lon_deg)
-    state = _fresh_state(link, watch, request, timeline, result, frame, terrain)
-    if state is None:
+    ctx = _Context(link, request, timeline, result, frame, terrain)
+    fix = _fix(ctx)
+    if fix is None:
         return result
-    position = _local(state, frame)
-    home = _home(state, old_items, profile, scenario, frame)
-    flown = map_mission(old_items, frame, home, lambda x, y: _ground(terrain, x, y),
-                        home_item=profile == "ardupilot")  # fmt: skip
-    current = state.mission.current_seq or 0
-    conflict = first_conflict(position, flown.route, current, request.added,
-                              scenario.uav.diameter_m)  # fmt: skip
+    position = fix.now_m(frame)
+    home = _home(fix.state, old_items, profile, scenario, frame)
+    flown = map_mission(old_items, frame, home, ctx.ground, home_item=profile == "ardupilot")
+    current = fix.state.mission.current_seq or 0
+    diameter_m = scenario.uav.diameter_m
+    conflict = first_conflict(position, flown.route, current, request.added, diameter_m)
     if conflict is None:
         result.outcome, result.reason = NOT_NEEDED, "the remaining mission avoids the new threats"
         return result
     result.conflict = _conflict_report(conflict)
-    held = False
-    if request.upload and (
-        conflict.current_leg or _within_reach(state, position, request, scenario.uav.diameter_m)
-    ):
+    lead_s = request.expected_planning_s + request.expected_upload_s
+    held, guard = False, None
+    if request.upload and (conflict.current_leg or within_reach(
+        position, fix.speed_m_s, lead_s, request.time_scale, request.added, diameter_m
+    )):  # fmt: skip
         # it flies into danger now, or could before a new mission takes over: stop first
-        held, state = _hold_and_stop(link, watch, request, timeline, result, frame, terrain, state)
+        held, fix = _hold_and_stop(ctx, fix)
+    elif request.upload:  # it flies on meanwhile, but no further than the plan assumes
+        after_s = takeover_deadline_s(position, fix.speed_m_s, flown.route, current, conflict,
+                                      lead_s, request.time_scale)  # fmt: skip
+        guard = HoldGuard(link, fix.used_s + after_s, request.time_scale, link.tracker.clock)
+    try:
+        return _plan_and_replace(ctx, new_scenario, profile, old_items, flown, conflict, fix,
+                                 held, guard)  # fmt: skip
+    finally:
+        if guard is not None:
+            guard.stop()  # no hold goes out after the re-plan ended
+
+
+def _plan_and_replace(
+    ctx: _Context,
+    new_scenario: Scenario,
+    profile: str,
+    old_items: Sequence[MissionItem],
+    flown: FlownMission,
+    conflict: Conflict,
+    fix: Fix,
+    held: bool,
+    guard: HoldGuard | None,
+) -> ReplanResult:
+    request, result, link = ctx.request, ctx.result, ctx.link
     home_item = old_items[0] if profile == "ardupilot" and old_items else None
 
-    def plan_new(state: VehicleState, held: bool) -> tuple[StartPoint, NewPlan]:
+    def plan_new(fix: Fix, held: bool) -> tuple[StartPoint, NewPlan]:
         lead_s = 0.0 if held else (request.expected_planning_s + request.expected_upload_s)
-        velocity = (0.0, 0.0) if held or state.velocity_m_s is None else (
-            state.velocity_m_s.east, state.velocity_m_s.north)  # fmt: skip
-        band = (scenario.uav.min_agl_m, scenario.uav.max_agl_m)
-        ground = lambda x, y: _ground(terrain, x, y)  # noqa: E731
-        start = project_start(_local(state, frame), velocity, lead_s * request.time_scale,
-                              ground, band, state.heading_deg)  # fmt: skip
-        return start, plan_from(new_scenario, terrain, start, profile, home_item,
+        velocity = (0.0, 0.0) if held else fix.velocity_en_m_s
+        band = (new_scenario.uav.min_agl_m, new_scenario.uav.max_agl_m)
+        start = project_start(fix.now_m(ctx.frame), velocity, lead_s * request.time_scale,
+                              ctx.ground, band, fix.state.heading_deg)  # fmt: skip
+        return start, plan_from(new_scenario, ctx.terrain, start, profile, home_item,
                                 flown.speed_m_s, flown.end, request.options)  # fmt: skip
 
-    start, new = plan_new(state, held)
+    start, new = plan_new(fix, held)
     if new.too_close and request.upload and not held:  # at speed it cannot turn: stop first
-        held, state = _hold_and_stop(link, watch, request, timeline, result, frame, terrain, state)
+        if _guard_held(guard, result):
+            held, fix = True, _stopped_fix(ctx) or fix
+        else:
+            held, fix = _hold_and_stop(ctx, fix)
+        guard = None
         if held:
-            start, new = plan_new(state, held)
-    timeline.mark("planned_at")
+            start, new = plan_new(fix, held)
+    ctx.timeline.mark("planned_at")
     result.new_plan, result.start = new, _start_report(start, new)
     if not new.feasible:
+        held = _guard_held(guard, result) or held
         return _infeasible(link, request, result, new.reason, held)
     result.mission_items, result.first_seq = len(new.items), new.first_seq
     if not request.upload:
         result.outcome, result.reason = REROUTED, "planned; not uploaded"
         return result
     replaced = replace_mission(link, new.items, new.first_seq, hold_first=conflict.current_leg,
-                               already_held=held)  # fmt: skip
+                               already_held=held, time_scale=request.time_scale,
+                               guard=guard)  # fmt: skip
     result.procedure = [step for step in result.procedure if step != "hold"] + replaced.steps
     if replaced.uploaded_at_s is not None:
-        timeline.mark("uploaded_at", replaced.uploaded_at_s)
+        ctx.timeline.mark("uploaded_at", replaced.uploaded_at_s)
     if not replaced.replaced:
         result.outcome, result.reason, result.held = FAILED, replaced.reason, replaced.held
         return result
-    timeline.mark("active_at", replaced.active_at_s)
+    ctx.timeline.mark("active_at", replaced.active_at_s)
     result.outcome, result.reason = REROUTED, "the new mission is active"
     return result
+
+
+def _guard_held(guard: HoldGuard | None, result: ReplanResult) -> bool:
+    """Stop `guard`; True when its hold went out and the vehicle confirmed it."""
+    if guard is None or not guard.stop():
+        return False
+    result.procedure.append(DEADLINE_HOLD)
+    return guard.held
 
 
 def _unreadable(
@@ -223,7 +260,7 @@ def _unreadable(
     result.outcome, result.reason = FAILED, f"cannot read the vehicle's mission: {exc}"
     if request.upload:
         outcome = ReplaceOutcome(profile)
-        result.held = hold(link, outcome)
+        result.held = hold(link, outcome, request.time_scale)
         result.procedure += outcome.steps
         result.reason += "; the vehicle is left in hold" if result.held else f"; {outcome.reason}"
     return result
@@ -236,7 +273,7 @@ def _infeasible(
     if not request.upload:
         return result
     policy = request.policy
-    commander = link.commander()
+    commander = link.commander(urgent_policy(link.policy, request.time_scale))
     try:
         if policy == InfeasiblePolicy.CONTINUE and held:
             commander.run("resume")  # it was held only for this re-plan
@@ -249,98 +286,45 @@ def _infeasible(
     return result
 
 
-def _fresh_state(
-    link: VehicleLink,
-    watch: PositionWatch,
-    request: ReplanRequest,
-    timeline: _Timeline,
-    result: ReplanResult,
-    frame: LocalFrame,
-    terrain: Terrain,
-) -> VehicleState | None:
-    watch.wait_fresh(request.position_timeout_s)
-    state = link.state()
-    if state.position is None or watch.at_s is None:
-        result.outcome, result.reason = FAILED, "the vehicle reports no position"
+def _fix(ctx: _Context, newer_than_s: float | None = None) -> Fix | None:
+    """The position to plan from (recorded in the timeline and `from_position`); None, with
+    the outcome `failed`, when the vehicle reports none."""
+    request = ctx.request
+    fix = read_fix(ctx.link.tracker, request.max_position_age_s, request.position_timeout_s,
+                   request.time_scale, newer_than_s)  # fmt: skip
+    if fix is None:
+        ctx.result.outcome, ctx.result.reason = FAILED, "the vehicle reports no position"
         return None
-    timeline.mark("position_at", watch.at_s)
-    x, y, alt = _local(state, frame)
-    result.from_position = {
-        "lat_deg": state.position.lat_deg, "lon_deg": state.position.lon_deg,
-        "alt_amsl_m": state.position.alt_amsl_m, "x_m": float(x), "y_m": float(y),
-        "agl_m": float(alt - _ground(terrain, float(x), float(y))),
-        "velocity_m_s": None if state.velocity_m_s is None else {
-            "north": state.velocity_m_s.north, "east": state.velocity_m_s.east},
-        "heading_deg": state.heading_deg, "mode": state.mode,
-        "current_seq": state.mission.current_seq,
-        "age_s": round(time.monotonic() - watch.at_s, 3),
-    }  # fmt: skip
-    return state
+    ctx.timeline.mark("position_at", fix.at_s)
+    x_m, y_m, _ = fix.reported_m(ctx.frame)
+    ctx.result.from_position = fix.report(ctx.frame, ctx.ground(float(x_m), float(y_m)))
+    return fix
 
 
-def _within_reach(
-    state: VehicleState, position: FloatArray, request: ReplanRequest, diameter_m: float
-) -> bool:
-    """Could the vehicle reach a new collision zone (straight-line distance, a lower bound of
-    the distance along its route) while the new mission is planned and uploaded, plus a turn?"""
-    v = state.velocity_m_s
-    speed = 0.0 if v is None else math.hypot(v.north, v.east)
-    lead_s = (request.expected_planning_s + request.expected_upload_s) * request.time_scale
-    reach_m = speed * lead_s + turn_radius_m(speed)
-    gaps = [
-        math.hypot(position[0] - t.x_m, position[1] - t.y_m) - t.radius_m - diameter_m
-        for t in request.added
-    ]
-    return min(gaps, default=math.inf) < reach_m
-
-
-def _hold_and_stop(
-    link: VehicleLink,
-    watch: PositionWatch,
-    request: ReplanRequest,
-    timeline: _Timeline,
-    result: ReplanResult,
-    frame: LocalFrame,
-    terrain: Terrain,
-    state: VehicleState,
-) -> tuple[bool, VehicleState]:
-    """Hold now; whether it holds, and its state once stopped."""
-    outcome = ReplaceOutcome(profile_of(link))
-    held = hold(link, outcome)
-    result.procedure += outcome.steps
+def _hold_and_stop(ctx: _Context, fix: Fix) -> tuple[bool, Fix]:
+    """Hold now; whether it holds, and its fix once stopped."""
+    outcome = ReplaceOutcome(profile_of(ctx.link))
+    held = hold(ctx.link, outcome, ctx.request.time_scale)
+    ctx.result.procedure += outcome.steps
     if not held:
-        return False, state
-    return True, _stopped_state(link, watch, request, timeline, result, frame, terrain) or state
+        return False, fix
+    return True, _stopped_fix(ctx) or fix
 
 
-def _stopped_state(
-    link: VehicleLink,
-    watch: PositionWatch,
-    request: ReplanRequest,
-    timeline: _Timeline,
-    result: ReplanResult,
-    frame: LocalFrame,
-    terrain: Terrain,
-) -> VehicleState | None:
+def _stopped_fix(ctx: _Context) -> Fix | None:
+    """The first position reported after the hold in which the vehicle has stopped (the
+    last one after `STOP_TIMEOUT_S`; None when none came)."""
     deadline = time.monotonic() + STOP_TIMEOUT_S
+    after_s = ctx.link.tracker.clock()
+    latest: Fix | None = None
     while time.monotonic() < deadline:
-        state = _fresh_state(link, watch, request, timeline, result, frame, terrain)
-        if state is None:
-            return None
-        v = state.velocity_m_s
-        if v is None or math.hypot(v.north, v.east) < 0.5:
-            return state
-    return link.state()
-
-
-def _local(state: VehicleState, frame: LocalFrame) -> np.ndarray[Any, np.dtype[np.float64]]:
-    assert state.position is not None
-    east, north = frame.to_local(state.position.lat_deg, state.position.lon_deg)
-    return np.array([float(east), float(north), state.position.alt_amsl_m])
-
-
-def _ground(terrain: Terrain, x_m: float, y_m: float) -> float:
-    return float(terrain.height_at(np.array([x_m]), np.array([y_m]))[0])
+        fix = _fix(ctx, newer_than_s=after_s)
+        if fix is None:
+            return latest
+        latest, after_s = fix, fix.at_s
+        if fix.speed_m_s < STOPPED_M_S:
+            return fix
+    return latest
 
 
 def _home(

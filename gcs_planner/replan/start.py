@@ -41,6 +41,11 @@ def turn_radius_m(speed_m_s: float, lateral_accel_m_s2: float = LATERAL_ACCEL_M_
     return speed_m_s * speed_m_s / lateral_accel_m_s2
 
 
+def stopping_distance_m(speed_m_s: float, decel_m_s2: float = LATERAL_ACCEL_M_S2) -> float:
+    """How far the vehicle flies while it brakes from `speed_m_s` to a stop."""
+    return speed_m_s * speed_m_s / (2.0 * decel_m_s2)
+
+
 def clamp_altitude(alt_amsl_m: float, ground_m: float, min_agl_m: float, max_agl_m: float) -> float:
     """`alt_amsl_m` moved into [ground + min_agl_m, ground + max_agl_m]."""
     return float(min(max(alt_amsl_m, ground_m + min_agl_m), ground_m + max_agl_m))

@@ -17,8 +17,14 @@ from types import TracebackType
 from mission.items import MissionItem, MissionType
 from mission.link.compare import mission_differences
 from mission.link.download import clear_items, download_items, set_current_item
-from mission.link.errors import ConnectionFailedError, MissionVerifyError
-from mission.link.messages import GCS_COMPONENT_ID, GCS_SYSTEM_ID, Heartbeat, MavAutopilot
+from mission.link.errors import ConnectionFailedError, MissionDownloadError, MissionVerifyError
+from mission.link.messages import (
+    GCS_COMPONENT_ID,
+    GCS_SYSTEM_ID,
+    Heartbeat,
+    MavAutopilot,
+    MissionResult,
+)
 from mission.link.results import (
     ClearResult,
     DownloadResult,
@@ -91,7 +97,8 @@ class MissionClient:
         profile (`mission_profile(profile)`) wants (MISSION uploads only; see the module doc).
 
         An upload whose final ACK never came is always read back: it succeeds only if the
-        vehicle holds exactly the items.
+        vehicle holds exactly the items. When that read-back is DENIED (the vehicle is still
+        receiving: the last item was lost), the upload is restarted, at most `retries` times.
 
         Raises `MissionUploadError` (ACK code), `MissionTimeoutError` (phase, seq),
         `MissionVerifyError` (the read-back differs) - never returns an unaccepted upload.
@@ -104,18 +111,33 @@ class MissionClient:
         home_dropped = len(wire) < len(items)
         if home_dropped:
             log.debug("home row not sent: the autopilot has no home item")
-        sent, retries, acked = upload_items(self.session, wire, mission_type, self.policy, progress)
-        if acked and not verify:
-            return UploadResult(
-                items_sent=len(sent),
-                mission_type=mission_type,
-                retries=retries,
-                duration_s=self.session.clock() - started,
-                verified=False,
-                sent=sent,
-                home_row_dropped=home_dropped,
+        retries = 0
+        for restart in range(self.policy.retries + 1):
+            sent, resent, acked = upload_items(
+                self.session, wire, mission_type, self.policy, progress
             )
-        back = self.download(mission_type)
+            retries += resent
+            if acked and not verify:
+                return UploadResult(
+                    items_sent=len(sent),
+                    mission_type=mission_type,
+                    retries=retries,
+                    duration_s=self.session.clock() - started,
+                    verified=False,
+                    sent=sent,
+                    home_row_dropped=home_dropped,
+                )
+            try:
+                back = self.download(mission_type)
+                break
+            except MissionDownloadError as exc:
+                # Unacknowledged, and the vehicle refuses to be read while it still receives
+                # an upload: the last item never reached it (ArduPilot waits 1 s before it
+                # asks again). The same GCS may restart its upload: do so.
+                if acked or exc.result != MissionResult.DENIED or restart == self.policy.retries:
+                    raise
+                log.debug("read-back denied after an unacknowledged upload: uploading again")
+                retries += 1
         skip = self._rewritten_seqs(mission_type, len(sent))
         problems = mission_differences(sent, back.items, skip)
         if problems:

@@ -7,6 +7,8 @@ extension fields when sent), `MISSION_ITEM_REACHED`, `SYS_STATUS` and `FENCE_STA
 components without an autopilot (`MAV_AUTOPILOT_INVALID`: a gimbal, another GCS). The tracker
 takes a clock: `connected` means a heartbeat within `HEARTBEAT_TIMEOUT_S` of its time, and
 `last_heartbeat_s` is the age of the last heartbeat in seconds (None before the first).
+`position_fix()` is a snapshot with the clock time its position arrived, `wait_position(after_s)`
+waits for a position newer than that.
 """
 
 from __future__ import annotations
@@ -113,6 +115,7 @@ class VehicleTracker:
         self._lock = threading.Condition()
         self._state = VehicleState()
         self._heartbeat_at: float | None = None
+        self._position_at: float | None = None
         self.autopilot_id: int | None = None
         self.vehicle_type_id: int | None = None
 
@@ -141,6 +144,22 @@ class VehicleTracker:
             connected = age_s is not None and age_s <= HEARTBEAT_TIMEOUT_S
             return dataclasses.replace(self._state, connected=connected, last_heartbeat_s=age_s)
 
+    def position_fix(self) -> tuple[VehicleState, float | None]:
+        """A snapshot and the clock time its position arrived (None before the first)."""
+        with self._lock:
+            return self.state(), self._position_at
+
+    def wait_position(self, after_s: float | None, timeout_s: float) -> bool:
+        """True once a position arrived after clock time `after_s` (None: any position);
+        False after `timeout_s` seconds."""
+
+        def arrived() -> bool:
+            at = self._position_at
+            return at is not None and (after_s is None or at > after_s)
+
+        with self._lock:
+            return self._lock.wait_for(arrived, timeout_s)
+
     def wait_heartbeat(self, timeout_s: float) -> bool:
         """True once a heartbeat from the target arrived (waits at most `timeout_s` seconds)."""
         with self._lock:
@@ -165,6 +184,8 @@ class VehicleTracker:
         self._lock.notify_all()
 
     def _on_position(self, msg: GlobalPositionInt) -> None:
+        self._position_at = self.clock()
+        self._lock.notify_all()
         self._replace(
             position=Position(
                 lat_deg=msg.lat / 1e7,

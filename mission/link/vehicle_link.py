@@ -108,12 +108,13 @@ class VehicleLink:
         client.session.autopilot = self.tracker.autopilot_id
         return client
 
-    def commander(self) -> VehicleCommander:
-        """A command client on its own channel (`close()` it when done; the link stays open)."""
+    def commander(self, policy: RetryPolicy | None = None) -> VehicleCommander:
+        """A command client on its own channel (`close()` it when done; the link stays open),
+        re-sending on `policy` (default: the link's)."""
         session = self._session(COMMAND_KINDS)
         return VehicleCommander(
             session,
-            self.policy,
+            policy or self.policy,
             kind=lambda: (self.tracker.autopilot_id, self.tracker.vehicle_type_id),
         )
 

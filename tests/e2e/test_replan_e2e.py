@@ -156,7 +156,10 @@ def test_a_threat_off_the_path_is_not_needed_and_one_ahead_is_flown_around(
     assert report["replan_of"] == plan_id
     assert 0 <= report["from_position"]["age_s"] < 1.0
     times = [datetime.fromisoformat(report["timeline"][name]) for name in TIMELINE]
-    assert times == sorted(times)
+    requested, position, *after = times
+    assert after == sorted(after) and requested <= after[0]
+    # the latest report is used without waiting for the next: it may have come before the request
+    assert position <= after[0] and (requested - position).total_seconds() < 1.0
     assert replan["request"]["scenario"]["threats"][-1]["x_m"] == ahead.x_m
     # a normal plan record: its exports download
     waypoints = client.get(f"/v1/plans/{new_id}/mission.waypoints")

@@ -36,13 +36,17 @@ class Flight:
 
 @contextmanager
 def flying(
-    profile: str, tmp_path: Path, items: Sequence[MissionItem] | None = None
+    profile: str,
+    tmp_path: Path,
+    items: Sequence[MissionItem] | None = None,
+    latency_ms: float = 0.0,
 ) -> Iterator[Flight]:
-    """A mock in the air on `items` (default: the straight mission), armed and started."""
+    """A mock in the air on `items` (default: the straight mission), armed and started;
+    `latency_ms` is added to every message each way."""
     track = tmp_path / f"{profile}-track.csv"
     with (
         MockAutopilot("udpin:127.0.0.1:0", profile=profile, home=HOME, speedup=SPEEDUP,
-                      track_path=track) as autopilot,
+                      track_path=track, latency_ms=latency_ms) as autopilot,
         open_vehicle_link(autopilot.connect_url, policy=FAST_LINK) as link,
     ):  # fmt: skip
         with link.mission_client() as client:
@@ -51,6 +55,7 @@ def flying(
         commander.arm()
         commander.start()
         commander.close()
+        wait_for(link, lambda s: s.armed is True)  # so that `landed` is not the stale heartbeat
         yield Flight(autopilot, link, track)
 
 

@@ -1,7 +1,8 @@
 """Re-planning a vehicle flying on a real mock over loopback UDP, both profiles: a pop-up
 threat on the path ahead is flown around to the goal; one off the remaining path changes
 nothing; one that encloses the vehicle is infeasible and the vehicle holds; an upload that
-fails leaves the vehicle in hold and the result says so."""
+fails leaves the vehicle in hold and the result says so; a PX4 upload that runs late holds the
+vehicle at the deadline the plan assumed."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ import pytest
 from gcs_planner.replan.conflict import Cylinder
 from gcs_planner.replan.replan import replan_vehicle
 from mission.link.messages import MissionResult
+from mission.link.replace import DEADLINE_HOLD
 from mission.mock.server import NO_ANSWER
 from tests.gcs_planner.replan.flights import (
     east_of_home_m,
@@ -168,6 +170,24 @@ def test_too_close_to_turn_at_speed_stops_first_and_reroutes(profile: str, tmp_p
         wait_for(flight.link, landed, timeout_s=40)
     assert result.procedure[0] == "hold"
     assert result.start is not None and result.start["lead_in_m"] == 0  # planned once stopped
+    track = track_local(flight.track_path, scenario)
+    assert min_clearance_m(track[track[:, 2] > 584.5], [threat], scenario.uav.diameter_m) > 0
+    assert np.hypot(track[-1, 0] - GOAL_M[0], track[-1, 1] - GOAL_M[1]) < 5.0
+
+
+def test_a_late_px4_upload_holds_it_at_the_deadline_and_it_still_gets_around(
+    tmp_path: Path,
+) -> None:
+    scenario, terrain = flat_scenario()
+    # 60 ms a round trip: the upload and read-back take far longer than the 0.1 s expected
+    with flying("px4", tmp_path, waypoint_mission("px4", step_m=500.0), latency_ms=30.0) as flight:
+        state = wait_for(flight.link, lambda s: east_of_home_m(s) > 150)
+        threat = Cylinder(x_of_vehicle(state) + 1200.0, START_Y_M, 120.0)
+        late = request([threat], expected_planning_s=0.05, expected_upload_s=0.05)
+        result = replan_vehicle(flight.link, scenario, terrain, late)
+        assert result.outcome == "rerouted", result.reason
+        wait_for(flight.link, landed, timeout_s=40)
+    assert result.procedure == [DEADLINE_HOLD, "upload+verify", "resume"]
     track = track_local(flight.track_path, scenario)
     assert min_clearance_m(track[track[:, 2] > 584.5], [threat], scenario.uav.diameter_m) > 0
     assert np.hypot(track[-1, 0] - GOAL_M[0], track[-1, 1] - GOAL_M[1]) < 5.0

@@ -344,3 +344,24 @@ def test_upload_progress_counts_up_to_the_total_with_the_resends(loss: float) ->
     assert resends == sorted(resends) and resends[-1] <= result.retries
     if loss:
         assert resends[-1] > 0  # the re-sends a lossy link costs are shown as they happen
+
+
+def test_a_read_back_denied_while_the_vehicle_still_receives_restarts_the_upload() -> None:
+    """Every copy of the last item is lost: the client ends the upload unacknowledged, the
+    read-back is DENIED (ArduPilot still receives), and the upload is made again."""
+    items = mission(4)
+    with mock_client("ardupilot") as (client, autopilot):
+        handle = autopilot.server.handle
+        counts: list[int] = []
+
+        def losing_the_first_last_item(msg: Message, now: float) -> list[Message]:
+            if isinstance(msg, MissionCount):
+                counts.append(msg.count)
+            last = isinstance(msg, MissionItemInt) and msg.seq == len(items) - 1
+            return [] if last and len(counts) == 1 else handle(msg, now)
+
+        autopilot.server.handle = losing_the_first_last_item  # type: ignore[method-assign]
+        result = client.upload(items)
+        stored = autopilot.mission()
+    assert result.verified and len(counts) == 2
+    assert [(i.x, i.y) for i in stored[1:]] == [(i.x, i.y) for i in items[1:]]

@@ -10,10 +10,19 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from mission.items import Frame, MissionItem
 from mission.link.messages import MissionResult
-from mission.link.replace import replace_mission
+from mission.link.replace import (
+    DEADLINE_HOLD,
+    MIN_RESEND_S,
+    URGENT_RESEND_S,
+    HoldGuard,
+    replace_mission,
+    urgent_policy,
+)
 from mission.link.results import RetryPolicy
 from mission.link.telemetry import VehicleState
 from mission.link.vehicle_link import VehicleLink, open_vehicle_link
@@ -28,11 +37,12 @@ FAST_LINK = RetryPolicy(timeout_s=0.4, item_timeout_s=0.1, retries=3)
 
 
 @contextmanager
-def flying(profile: str) -> Iterator[tuple[MockAutopilot, VehicleLink]]:
+def flying(profile: str, latency_ms: float = 0.0) -> Iterator[tuple[MockAutopilot, VehicleLink]]:
     with (
-        MockAutopilot("udpin:127.0.0.1:0", profile=profile, home=HOME, speedup=SPEEDUP) as ap,
+        MockAutopilot("udpin:127.0.0.1:0", profile=profile, home=HOME, speedup=SPEEDUP,
+                      latency_ms=latency_ms) as ap,
         open_vehicle_link(ap.connect_url, policy=FAST_LINK) as link,
-    ):
+    ):  # fmt: skip
         with link.mission_client() as client:
             client.upload(mission(LEGS, end="land", speed_m_s=15.0,
                                   home_item=profile == "ardupilot"))  # fmt: skip
@@ -137,3 +147,63 @@ def test_a_failed_upload_leaves_the_vehicle_in_hold_and_says_so(profile: str, re
     assert state.mode in HOLD_MODES and mode in HOLD_MODES and still == here
     assert after == before  # nothing of the new mission is flown
     assert outcome.active_at_s is None
+
+
+def test_urgent_commands_are_resent_on_a_short_vehicle_time_timer() -> None:
+    policy = RetryPolicy(timeout_s=1.5, retries=3)
+    assert urgent_policy(policy).timeout_s == URGENT_RESEND_S  # a real vehicle
+    assert urgent_policy(policy, time_scale=5.0).timeout_s == pytest.approx(URGENT_RESEND_S / 5)
+    assert urgent_policy(policy, time_scale=1000.0).timeout_s == MIN_RESEND_S  # a fast mock
+    quick = RetryPolicy(timeout_s=0.1, retries=2)  # already quicker: left as it is
+    assert urgent_policy(quick) == quick
+    with pytest.raises(ValueError, match="time_scale"):
+        urgent_policy(policy, time_scale=0.0)
+
+
+@given(st.floats(min_value=0.01, max_value=20.0), st.integers(min_value=0, max_value=10),
+       st.floats(min_value=0.1, max_value=500.0))  # fmt: skip
+def test_urgent_commands_keep_the_policy_time_budget(
+    timeout_s: float, retries: int, time_scale: float
+) -> None:
+    policy = RetryPolicy(timeout_s=timeout_s, retries=retries)
+    urgent = urgent_policy(policy, time_scale)
+    budget_s = timeout_s * (retries + 1)
+    assert urgent.timeout_s <= timeout_s
+    assert urgent.timeout_s >= min(timeout_s, MIN_RESEND_S)
+    assert budget_s - 1e-9 <= urgent.timeout_s * (urgent.retries + 1) < budget_s + urgent.timeout_s
+    assert urgent.item_timeout_s == policy.item_timeout_s
+
+
+def test_a_guard_holds_the_vehicle_at_its_deadline_unless_stopped_first() -> None:
+    with flying("px4") as (ap, link):
+        early = HoldGuard(link, time.monotonic() + 30.0, SPEEDUP)
+        assert not early.stop() and not early.fired
+        assert ap.vehicle.mode == "MISSION"
+        guard = HoldGuard(link, time.monotonic() + 0.05, SPEEDUP)
+        state = wait_for(link, lambda s: s.mode in HOLD_MODES, timeout_s=3)
+        assert guard.stop() and guard.fired and guard.held
+    assert state.mode in HOLD_MODES
+
+
+def test_px4_is_held_at_the_deadline_while_its_upload_runs_late_then_resumed() -> None:
+    items, first = detour("px4")
+    with flying("px4", latency_ms=40.0) as (ap, link):  # 80 ms a round trip: a slow upload
+        modes = record_modes_at_store(ap)
+        guard = HoldGuard(link, time.monotonic(), SPEEDUP)  # the deadline is now
+        outcome = replace_mission(link, items, first, time_scale=SPEEDUP, guard=guard)
+        mode, seq = ap.vehicle.mode, ap.vehicle.sim.current_seq  # the tracked mode lags 1 s
+    assert outcome.replaced and not outcome.held, outcome.reason
+    assert outcome.steps == [DEADLINE_HOLD, "upload+verify", "resume"]
+    assert modes == ["LOITER"]  # held before the new mission was swapped in
+    assert (mode, seq) == ("MISSION", first)
+
+
+@pytest.mark.parametrize("profile", ["ardupilot", "px4"])
+def test_an_upload_that_beats_the_deadline_never_triggers_the_guard(profile: str) -> None:
+    items, first = detour(profile)
+    with flying(profile) as (_, link):
+        guard = HoldGuard(link, time.monotonic() + 30.0, SPEEDUP)
+        outcome = replace_mission(link, items, first, time_scale=SPEEDUP, guard=guard)
+    expected = {"ardupilot": ["hold", "upload+verify", f"set_current {first}", "resume"],
+                "px4": ["upload+verify"]}  # fmt: skip
+    assert outcome.replaced and outcome.steps == expected[profile] and not guard.fired

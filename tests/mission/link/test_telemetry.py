@@ -152,3 +152,19 @@ def test_mode_numbers_and_names_and_set_mode_params_agree(
     assert table.name(number) == name
     param2, param3 = table.set_mode_params(name)
     assert table.from_set_mode_params(param2, param3) == number
+
+
+def test_the_position_fix_carries_the_time_the_position_arrived() -> None:
+    clock = FakeClock()
+    tracker = VehicleTracker(clock=clock)
+    assert tracker.position_fix()[1] is None
+    assert not tracker.wait_position(None, timeout_s=0.01)
+    tracker.update(GlobalPositionInt(lat=-353632620, lon=1491652370, alt=600_000, **VEHICLE))
+    state, at_s = tracker.position_fix()
+    assert state.position is not None and at_s == clock.now
+    assert tracker.wait_position(None, timeout_s=0.01)
+    assert not tracker.wait_position(at_s, timeout_s=0.01)  # nothing newer
+    clock.now += 0.5
+    tracker.update(GlobalPositionInt(lat=-353632620, lon=1491652380, alt=600_000, **VEHICLE))
+    assert tracker.wait_position(at_s, timeout_s=0.01)
+    assert tracker.position_fix()[1] == at_s + 0.5
