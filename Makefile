@@ -27,7 +27,8 @@ $(DEV_STAMP): $(RUNTIME_STAMP)
 test: $(DEV_STAMP)
 	$(BIN)/ruff check gcs_planner mission tests bench
 	$(BIN)/mypy
-	$(BIN)/pytest
+	$(BIN)/pytest -n 2 -m "not serial"
+	$(BIN)/pytest -m serial
 
 demo: $(RUNTIME_STAMP)
 	$(BIN)/gcs-planner demo

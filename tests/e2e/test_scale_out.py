@@ -37,7 +37,8 @@ from tests.gcs_planner.distributed.plan_cluster import (
 )
 from tests.gcs_planner.distributed.plan_cluster import wait_for as wait_until
 
-pytestmark = pytest.mark.e2e
+# serial: it stops the PostgreSQL server, so no other test may run meanwhile (Makefile).
+pytestmark = [pytest.mark.e2e, pytest.mark.serial]
 REPO = Path(__file__).resolve().parents[2]
 PLANS = 60
 START_TIMEOUT_S = 60.0

@@ -5,12 +5,14 @@ missing), never from `playwright install`."""
 
 from __future__ import annotations
 
+import fcntl
 import os
 import shutil
 import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -48,8 +50,12 @@ def ensure_chromium() -> Path:
         pytest.fail("no /usr/bin/chromium and no apt-get to install it")
     prefix = [] if os.geteuid() == 0 else ["sudo", "-n"]
     env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
-    for command in ([apt, "update"], [apt, "install", "-y", "chromium"]):
-        subprocess.run([*prefix, *command], check=True, env=env, timeout=APT_TIMEOUT_S)
+    # Parallel test workers install it once: the others wait on the lock, then find it.
+    with (Path(tempfile.gettempdir()) / "gcs-planner-chromium.lock").open("w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not CHROMIUM.exists():
+            for command in ([apt, "update"], [apt, "install", "-y", "chromium"]):
+                subprocess.run([*prefix, *command], check=True, env=env, timeout=APT_TIMEOUT_S)
     if not CHROMIUM.exists():
         pytest.fail("apt-get install chromium did not provide /usr/bin/chromium")
     return CHROMIUM
