@@ -23,7 +23,6 @@ import json
 import os
 import platform
 import select
-import signal
 import socket
 import subprocess
 import sys
@@ -38,7 +37,7 @@ from pathlib import Path
 import httpx
 import numpy as np
 import tifffile
-from service_load import wait_ready  # bench/ is on sys.path when run as a script
+from service_load import stop_process, wait_ready  # bench/ is on sys.path when run as a script
 
 REPO = Path(__file__).resolve().parents[1]
 TOKEN = "bench-token"
@@ -161,13 +160,7 @@ def service(data_dir: Path) -> Iterator[tuple[httpx.Client, int, int]]:
             wait_ready(client, process)
             yield client, port, process.pid
     finally:
-        if process.poll() is None:
-            process.send_signal(signal.SIGINT)
-            try:
-                process.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                os.killpg(process.pid, signal.SIGKILL)
-                process.wait(timeout=30)
+        stop_process(process)
 
 
 def healthz_ms(client: httpx.Client, requests: int) -> list[float]:

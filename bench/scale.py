@@ -27,7 +27,6 @@ import argparse
 import os
 import platform
 import re
-import signal
 import subprocess
 import sys
 import threading
@@ -42,7 +41,14 @@ from typing import Any
 import httpx
 import psycopg
 import redis
-from service_load import FINAL, free_port, percentile, request, wait_ready  # bench/ on sys.path
+from service_load import (  # bench/ on sys.path
+    FINAL,
+    free_port,
+    percentile,
+    request,
+    stop_process,
+    wait_ready,
+)
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repository, for tests.services
 from tests import services
@@ -80,16 +86,6 @@ def _start(argv: list[str], env: dict[str, str]) -> subprocess.Popen[bytes]:
     )
 
 
-def _stop(process: subprocess.Popen[bytes]) -> None:
-    if process.poll() is None:
-        process.send_signal(signal.SIGINT)
-        try:
-            process.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            os.killpg(process.pid, signal.SIGKILL)
-            process.wait(timeout=30)
-
-
 @contextmanager
 def deployment(mode: str, workers: int, pg_prefix: str) -> Iterator[Deployment]:
     database = services.create_database(pg_prefix)
@@ -112,7 +108,7 @@ def deployment(mode: str, workers: int, pg_prefix: str) -> Iterator[Deployment]:
         if mode == "celery":
             processes += [_start(["worker", "--concurrency", "1"], env) for _ in range(workers)]
         for process in processes:
-            stack.callback(_stop, process)
+            stack.callback(stop_process, process)
         client = stack.enter_context(
             httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=30.0)
         )

@@ -84,6 +84,17 @@ def wait_ready(
         time.sleep(0.1)
 
 
+def stop_process(process: subprocess.Popen[bytes]) -> None:
+    """SIGINT (the service's clean stop), then SIGKILL of its process group after 30 s."""
+    if process.poll() is None:
+        process.send_signal(signal.SIGINT)
+        try:
+            process.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait(timeout=30)
+
+
 def free_port() -> int:
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
@@ -111,13 +122,7 @@ def service(workers: int, data_dir: Path, name: str) -> Iterator[httpx.Client]:
             wait_ready(client, process)
             yield client
     finally:
-        if process.poll() is None:
-            process.send_signal(signal.SIGINT)
-            try:
-                process.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                os.killpg(process.pid, signal.SIGKILL)
-                process.wait(timeout=30)
+        stop_process(process)
 
 
 def wait_final(client: httpx.Client, plan_ids: list[str]) -> dict[str, str]:
