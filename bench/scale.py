@@ -255,6 +255,11 @@ def redis_capacity_ops() -> float:
          "-t", "set,get,lpush,rpop,incr"],
         check=True, capture_output=True, text=True,
     ).stdout  # fmt: skip
+    client = redis.Redis.from_url(services.redis_url())
+    try:  # the keys redis-benchmark leaves behind
+        client.delete("key:__rand_int__", "counter:__rand_int__", "mylist")
+    finally:
+        client.close()
     rates = [float(r) for r in re.findall(r"([\d.]+) requests per second", out)]
     return sum(rates) / len(rates) if rates else float("nan")
 
