@@ -64,14 +64,19 @@ def post(client: TestClient, body: dict[str, Any]) -> str:
 
 
 def final_events(settings: Settings, plan_id: str) -> list[dict[str, Any]]:
-    """The final-status events in the plan's stream."""
-    client = redis.Redis.from_url(services.redis_url())
-    try:
-        entries = client.xrange(Names(settings.redis_prefix).plan_stream(plan_id))
-    finally:
-        client.close()
-    events = [json.loads(fields[b"event"]) for _, fields in entries]
-    return [event for event in events if event["status"] in FINAL]
+    """The final-status events in the plan's stream, once there is one: the worker publishes
+    the final event just after it stores the final status the test has seen."""
+
+    def read() -> list[dict[str, Any]]:
+        client = redis.Redis.from_url(services.redis_url())
+        try:
+            entries = client.xrange(Names(settings.redis_prefix).plan_stream(plan_id))
+        finally:
+            client.close()
+        events = [json.loads(fields[b"event"]) for _, fields in entries]
+        return [event for event in events if event["status"] in FINAL]
+
+    return wait_for(read, bool, timeout_s=10.0)
 
 
 def ready(client: TestClient) -> bool:
