@@ -20,7 +20,6 @@ from typing import Any, Literal, Protocol
 from gcs_planner.core.config import Settings, VehicleConfig
 from gcs_planner.jobs.events import EventHub
 from gcs_planner.jobs.uploads import UploadRunner
-from gcs_planner.replan.conflict import Cylinder
 from gcs_planner.replan.policy import InfeasiblePolicy
 from gcs_planner.storage.plans import PlanRepository
 from gcs_planner.storage.terrains import TerrainRepository
@@ -30,7 +29,7 @@ from gcs_planner.vehicles.errors import LinkNotOpenError, VehicleSilentError
 from gcs_planner.vehicles.feed import StateFeed
 from gcs_planner.vehicles.links import LinkOptions, VehicleLinks
 from gcs_planner.vehicles.live_link import LinkStatus, LiveLink
-from gcs_planner.vehicles.replans import ReplanJob, ReplanRunner
+from gcs_planner.vehicles.replans import ReplanRunner, ReplanSpec
 from gcs_planner.vehicles.track import TrackPoint
 from mission.items import MissionItem
 from mission.link.client import MissionClient
@@ -128,34 +127,6 @@ class FlownMission:
     items: list[MissionItem]
     state: VehicleState
     profile: str
-
-
-@dataclass(frozen=True)
-class ReplanSpec:
-    """A `ReplanJob` without the link: what crosses to the process that holds the link."""
-
-    plan_id: str
-    replan_of: str
-    vehicle: str
-    request: dict[str, Any]
-    scenario: dict[str, Any]
-    added: tuple[Cylinder, ...]
-    removed: tuple[int, ...]
-    upload: bool
-    old_items: tuple[MissionItem, ...] | None = None
-
-    def job(self, live: LiveLink) -> ReplanJob:
-        return ReplanJob(
-            plan_id=self.plan_id,
-            replan_of=self.replan_of,
-            live=live,
-            request=self.request,
-            scenario=self.scenario,
-            added=self.added,
-            removed=self.removed,
-            upload=self.upload,
-            old_items=self.old_items,
-        )
 
 
 class VehicleOperations(Protocol):

@@ -23,7 +23,6 @@ from gcs_planner.api.vehicle_backend import (
     CHECK_LOCK_TIMEOUT_S,
     EventPublisher,
     FlownMission,
-    ReplanSpec,
     VehicleOperationError,
 )
 from gcs_planner.core.config import Settings, VehicleConfig
@@ -48,6 +47,7 @@ from gcs_planner.jobs.status import JobStatus
 from gcs_planner.storage.plans import PlanRepository
 from gcs_planner.storage.uploads import UploadOutcome, UploadRepository
 from gcs_planner.vehicles.commands import CommandReply
+from gcs_planner.vehicles.replans import ReplanSpec
 from mission.link.commands import IN_PROGRESS_TIMEOUT_S
 
 REPLY_MARGIN_S = 2.0

@@ -15,12 +15,12 @@ from typing import Any, get_args
 from gcs_planner.api.vehicle_backend import (
     FailureKind,
     FlownMission,
-    ReplanSpec,
     VehicleOperationError,
 )
 from gcs_planner.replan.conflict import Cylinder
 from gcs_planner.vehicles.commands import CommandReply
 from gcs_planner.vehicles.live_link import LinkStatus
+from gcs_planner.vehicles.replans import ReplanSpec
 from gcs_planner.vehicles.track import TrackPoint
 from mission.items import MissionItem
 from mission.link.telemetry import (

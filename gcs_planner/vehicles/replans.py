@@ -67,20 +67,32 @@ STATUS_OF = {
 
 
 @dataclass(frozen=True)
-class ReplanJob:
-    """One re-plan: `request` is the new plan's stored request (its scenario already has the
-    threats changed); `scenario` is the plan's scenario before the change, `added` and
-    `removed` the change. `old_items`: the mission the vehicle flies, when already read."""
+class ReplanSpec:
+    """One re-plan, without the link (what crosses to the process that holds the link):
+    `request` is the new plan's stored request (its scenario already has the threats changed);
+    `scenario` is the plan's scenario before the change, `added` and `removed` the change.
+    `old_items`: the mission the vehicle flies, when already read."""
 
     plan_id: str
     replan_of: str
-    live: LiveLink
+    vehicle: str
     request: dict[str, Any]
     scenario: dict[str, Any]
     added: tuple[Cylinder, ...]
     removed: tuple[int, ...]
     upload: bool
     old_items: tuple[MissionItem, ...] | None = None
+
+    def job(self, live: LiveLink) -> ReplanJob:
+        return ReplanJob(self, live)
+
+
+@dataclass(frozen=True)
+class ReplanJob:
+    """A re-plan with the live link of its vehicle, in the process that holds the link."""
+
+    spec: ReplanSpec
+    live: LiveLink
 
 
 def is_flying(state: VehicleState) -> str | None:
@@ -185,16 +197,16 @@ class ReplanRunner:
 
     def _run(self, job: ReplanJob) -> None:
         with self.vehicle_lock(job.live.name):
-            if not self.plans.mark_running(job.plan_id):
+            if not self.plans.mark_running(job.spec.plan_id):
                 return
-            self._publish(job.plan_id)
+            self._publish(job.spec.plan_id)
             try:
                 status, report, error, artifacts = self._replan(job)
             except Exception:  # a re-plan must end with a status, whatever went wrong
-                LOG.exception("re-plan %s failed unexpectedly", job.plan_id)
+                LOG.exception("re-plan %s failed unexpectedly", job.spec.plan_id)
                 status, report, error, artifacts = JobStatus.FAILED, None, UNEXPECTED_FAILURE, {}
-            self.plans.finish(job.plan_id, status, report, error, artifacts)
-            self._publish(job.plan_id)
+            self.plans.finish(job.spec.plan_id, status, report, error, artifacts)
+            self._publish(job.spec.plan_id)
 
     def _publish(self, plan_id: str) -> None:
         record = self.plans.get(plan_id)
@@ -205,24 +217,24 @@ class ReplanRunner:
         self, job: ReplanJob
     ) -> tuple[JobStatus, dict[str, Any] | None, str | None, dict[str, bytes]]:
         try:
-            scenario = parse_scenario(job.scenario)
+            scenario = parse_scenario(job.spec.scenario)
             terrain = load_plan_terrain(scenario, self.terrains)
-            new_scenario = changed_scenario(scenario, job.added, job.removed)
+            new_scenario = changed_scenario(scenario, job.spec.added, job.spec.removed)
         except (ScenarioError, KeyError, ValueError) as exc:
             return JobStatus.FAILED, None, f"the plan's scenario cannot be re-planned: {exc}", {}
         live = job.live
         request = ReplanRequest(
-            added=job.added,
-            removed=job.removed,
-            upload=job.upload,
+            added=job.spec.added,
+            removed=job.spec.removed,
+            upload=job.spec.upload,
             policy=self.policy,
-            replan_of=job.replan_of,
-            options=budget_of(job.request),
+            replan_of=job.spec.replan_of,
+            options=budget_of(job.spec.request),
             time_scale=live.vehicle.time_scale,
         )
         with live.command_lock:  # the re-plan's commands do not interleave with the operator's
             link = live.connected_link()
-            items = list(job.old_items) if job.old_items is not None else None
+            items = list(job.spec.old_items) if job.spec.old_items is not None else None
             result = replan_vehicle(link, scenario, terrain, request, items)
         report: dict[str, Any] = {}
         artifacts: dict[str, bytes] = {}
@@ -253,7 +265,7 @@ class ReplanRunner:
         report: dict[str, Any],
     ) -> dict[str, bytes]:
         """The new path's exports, as a normal plan's (AMSL altitudes, as the vehicle flies)."""
-        mission = dict(job.request.get("mission", {}), alt_frame="amsl")
+        mission = dict(job.spec.request.get("mission", {}), alt_frame="amsl")
         try:
             texts = render_exports(scenario, terrain, planned, MissionOptions(**mission))
         except (ExportError, MissionOptionsError) as exc:
@@ -263,7 +275,7 @@ class ReplanRunner:
 
     def _record_upload(self, job: ReplanJob, result: ReplanResult) -> None:
         upload_id = uuid.uuid4().hex
-        self.uploads.create(upload_id, job.plan_id, job.live.name)
+        self.uploads.create(upload_id, job.spec.plan_id, job.live.name)
         self.uploads.mark_running(upload_id)
         outcome = UploadOutcome(verified=True, items_sent=result.mission_items)
         self.uploads.finish(upload_id, outcome)

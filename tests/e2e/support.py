@@ -13,6 +13,8 @@ import httpx
 import uvicorn
 from fastapi import FastAPI
 
+from tests.mission.mock.flying import local
+
 START_TIMEOUT_S = 60.0
 STOP_TIMEOUT_S = 30.0
 
@@ -88,3 +90,19 @@ def poll(client: httpx.Client, path: str, until: set[str], timeout_s: float = 60
             return body
         time.sleep(0.05)
     raise AssertionError(f"{path} still {body}")
+
+
+def vehicle_state(client: httpx.Client, name: str = "uav") -> dict[str, Any]:
+    """The `state` of `GET /v1/vehicles/{name}` (asserting a 200)."""
+    response = client.get(f"/v1/vehicles/{name}")
+    assert response.status_code == 200, response.text
+    state: dict[str, Any] = response.json()["state"]
+    return state
+
+
+def east_of_home_m(state: dict[str, Any]) -> float:
+    """How far east of home a vehicle state is, once airborne above 25 m and armed; else -1."""
+    position = state["position"]
+    if position is None or position["alt_rel_m"] < 25 or state["armed"] is not True:
+        return -1.0
+    return local(position["lat_deg"], position["lon_deg"])[1]

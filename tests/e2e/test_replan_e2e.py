@@ -27,12 +27,11 @@ from gcs_planner.planning.scenario import parse_scenario
 from gcs_planner.replan.conflict import Cylinder
 from mission.formats.waypoints import read_waypoints
 from mission.mock import MockAutopilot
-from tests.e2e.support import ServerThread, poll, wait_ready
+from tests.e2e.support import ServerThread, east_of_home_m, poll, vehicle_state, wait_ready
 from tests.gcs_planner.api.support import free_udp_port, make_settings, plan_body
 from tests.gcs_planner.replan.flights import min_clearance_m, track_local
 from tests.gcs_planner.replan.scenes import GOAL_M, START_X_M, START_Y_M, scenario_data
 from tests.gcs_planner.vehicles.support import wait_for
-from tests.mission.mock.flying import local
 
 pytestmark = pytest.mark.e2e
 SPEEDUP = 50.0
@@ -63,20 +62,6 @@ def service(
     ):
         wait_ready(client)
         yield client, profile, port
-
-
-def vehicle_state(client: httpx.Client) -> dict[str, Any]:
-    response = client.get("/v1/vehicles/uav")
-    assert response.status_code == 200, response.text
-    state: dict[str, Any] = response.json()["state"]
-    return state
-
-
-def east_of_home_m(state: dict[str, Any]) -> float:
-    position = state["position"]
-    if position is None or position["alt_rel_m"] < 25 or state["armed"] is not True:
-        return -1.0
-    return local(position["lat_deg"], position["lon_deg"])[1]
 
 
 @contextmanager

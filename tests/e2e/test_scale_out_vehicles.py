@@ -19,7 +19,6 @@ import subprocess
 import sys
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
 import httpx
 import numpy as np
@@ -34,7 +33,7 @@ from gcs_planner.storage.db import Database
 from mission.formats.waypoints import read_waypoints
 from mission.mock import MockAutopilot
 from tests import services
-from tests.e2e.support import poll, wait_ready
+from tests.e2e.support import east_of_home_m, poll, vehicle_state, wait_ready
 from tests.gcs_planner.api.support import free_tcp_port, free_udp_port, plan_body
 from tests.gcs_planner.distributed.plan_cluster import scale_settings, workers
 from tests.gcs_planner.distributed.vehicles_support import (
@@ -46,7 +45,6 @@ from tests.gcs_planner.distributed.vehicles_support import (
 from tests.gcs_planner.replan.flights import min_clearance_m, track_local
 from tests.gcs_planner.replan.scenes import GOAL_M, START_X_M, START_Y_M, scenario_data
 from tests.gcs_planner.vehicles.support import wait_for
-from tests.mission.mock.flying import local
 
 pytestmark = pytest.mark.e2e
 SPEEDUP = 50.0
@@ -120,20 +118,6 @@ def deployment(
             yield first, second, settings, port
     finally:
         vehicles.stop()
-
-
-def vehicle_state(client: httpx.Client) -> dict[str, Any]:
-    response = client.get("/v1/vehicles/uav")
-    assert response.status_code == 200, response.text
-    state: dict[str, Any] = response.json()["state"]
-    return state
-
-
-def east_of_home_m(state: dict[str, Any]) -> float:
-    position = state["position"]
-    if position is None or position["alt_rel_m"] < 25 or state["armed"] is not True:
-        return -1.0
-    return local(position["lat_deg"], position["lon_deg"])[1]
 
 
 def test_a_plan_is_flown_followed_and_rerouted_across_replicas(

@@ -31,7 +31,7 @@ from mission.link.compare import mission_differences
 from mission.mock import MockAutopilot
 from mission.mock.kinematics import distance_m, offset_m
 from mission.profiles import get_profile
-from tests.e2e.support import ServerThread, poll, wait_ready
+from tests.e2e.support import ServerThread, poll, vehicle_state, wait_ready
 from tests.gcs_planner.api.support import free_udp_port, make_settings, plan_body, scenario
 from tests.gcs_planner.vehicles.support import EventRecorder, unannounced_changes, wait_for
 from tests.mission.mock.flying import segment_distance_m
@@ -48,13 +48,6 @@ REFUSALS = {"FAILED", "DENIED", "TEMPORARILY_REJECTED"}
 
 def command(client: httpx.Client, name: str, **extra: Any) -> httpx.Response:
     return client.post("/v1/vehicles/uav/commands", json={"command": name, **extra})
-
-
-def vehicle_state(client: httpx.Client) -> dict[str, Any]:
-    response = client.get("/v1/vehicles/uav")
-    assert response.status_code == 200, response.text
-    state: dict[str, Any] = response.json()["state"]
-    return state
 
 
 def route_of(items: list[MissionItem], end: str) -> list[tuple[float, float]]:

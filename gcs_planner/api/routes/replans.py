@@ -27,7 +27,6 @@ from gcs_planner.api.models import (
 from gcs_planner.api.service import RETRY_AFTER_S, Service
 from gcs_planner.api.vehicle_backend import (
     FlownMission,
-    ReplanSpec,
     VehicleOperationError,
     VehicleView,
 )
@@ -38,7 +37,12 @@ from gcs_planner.planning.scenario import Threat, parse_scenario
 from gcs_planner.replan.conflict import Cylinder
 from gcs_planner.replan.planning import FAST_BUDGET
 from gcs_planner.storage.plans import PlanRecord
-from gcs_planner.vehicles.replans import is_flying, load_plan_terrain, remaining_conflict
+from gcs_planner.vehicles.replans import (
+    ReplanSpec,
+    is_flying,
+    load_plan_terrain,
+    remaining_conflict,
+)
 from mission.items import MissionItem
 
 router = APIRouter(prefix="/v1", tags=["replans"])

@@ -12,7 +12,7 @@ import math
 import pytest
 import redis
 
-from gcs_planner.api.vehicle_backend import FlownMission, ReplanSpec, VehicleOperationError
+from gcs_planner.api.vehicle_backend import FlownMission, VehicleOperationError
 from gcs_planner.core.config import VehicleConfig
 from gcs_planner.distributed.names import Names
 from gcs_planner.distributed.vehicle_mirror import MirroredTrack, MirroredVehicle
@@ -34,6 +34,7 @@ from gcs_planner.distributed.vehicle_wire import (
 from gcs_planner.replan.conflict import Cylinder
 from gcs_planner.vehicles.commands import CommandReply
 from gcs_planner.vehicles.live_link import LinkStatus
+from gcs_planner.vehicles.replans import ReplanSpec
 from gcs_planner.vehicles.track import TrackPoint
 from mission.items import Frame, MissionItem
 from mission.link.telemetry import (
